@@ -1,13 +1,66 @@
 //! Speed of the estimation core: EKF update per sample, the IV over a
-//! 55 s / 200 Hz dataset, a sliding-window re-solve (30 s, two axes) and
-//! one simulated dataset. Results and machine in docs/results.md.
+//! 55 s / 200 Hz dataset, a sliding-window re-solve (30 s, one axis), the
+//! segment estimator's per-sample and per-second work (one axis, a 90 s
+//! and a 600 s segment: the cap) and one simulated dataset. Results and
+//! machine in docs/results.md.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use massest::estimate::ekf::{Ekf, EkfConfig};
 use massest::estimate::iv::{self, IvOptions};
 use massest::estimate::ls;
+use massest::estimate::segments::SegmentTracker;
+use massest::pipeline::PipelineConfig;
+use massest::sample::{AxisSample, AxisSeries};
 use massest::sim::{Scenario, simulate};
 use std::hint::black_box;
+
+/// A one-axis tracker fed a whole flight (the segment cap is 600 s).
+fn tracker_after(f: &AxisSeries, ts: f64) -> SegmentTracker {
+    let cfg = PipelineConfig::new(ts).segments();
+    let mut t = SegmentTracker::new(cfg, 1).expect("valid settings");
+    for k in 0..f.len() {
+        let s = sample(f, k);
+        if t.push(k as f64 * ts, &[s]) {
+            let r = t.ratios();
+            t.learn(&r, true);
+        }
+    }
+    t
+}
+
+fn sample(f: &AxisSeries, k: usize) -> AxisSample {
+    AxisSample {
+        gyro: f.gyro[k],
+        accel: f.accel[k],
+        reference: f.reference[k],
+    }
+}
+
+fn segments(c: &mut Criterion) {
+    let mut g = c.benchmark_group("segments");
+    for secs in [90.0, 600.0] {
+        let s = Scenario::paper(0.510, 2).with_duration(secs);
+        let f = simulate(&s);
+        let t = tracker_after(&f.roll, s.ts);
+        g.bench_function(format!("per_second_solve_and_scan_{secs:.0}s"), |b| {
+            b.iter(|| {
+                let r = t.ratios();
+                black_box(t.candidate(black_box(&r)))
+            })
+        });
+    }
+    let s = Scenario::paper(0.510, 3).with_duration(120.0);
+    let f = simulate(&s);
+    g.bench_function("per_sample_push_after_120s", |b| {
+        let mut t = tracker_after(&f.roll, s.ts);
+        let mut k = 0;
+        b.iter(|| {
+            k = (k + 1) % f.roll.len();
+            black_box(t.push(k as f64, black_box(&[sample(&f.roll, k)])))
+        })
+    });
+    g.finish();
+}
 
 fn benches(c: &mut Criterion) {
     let s = Scenario::paper(0.510, 1);
@@ -48,5 +101,5 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(all, benches);
+criterion_group!(all, benches, segments);
 criterion_main!(all);

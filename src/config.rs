@@ -160,6 +160,8 @@ pub struct AlertsConfig {
     pub payload_step_kg: f64,
     /// 0..1.
     pub confidence: f64,
+    /// 1/h.
+    pub false_alarms_per_hour: f64,
     /// none / land.
     pub land_action: LandAction,
 }
@@ -178,6 +180,10 @@ pub struct EstimatorConfig {
     pub ekf_q_a: f64,
     /// s.
     pub min_segment_s: f64,
+    /// s.
+    pub max_segment_s: f64,
+    /// s.
+    pub hac_s: f64,
 }
 
 /// The whole configuration.
@@ -233,7 +239,7 @@ impl Config {
     /// Checks every range; the error names the key.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let d = &self.daemon;
-        let checks: [(&'static str, f64, f64, f64, &'static str); 21] = [
+        let checks: [(&'static str, f64, f64, f64, &'static str); 24] = [
             (
                 "daemon.component_id",
                 f64::from(d.component_id),
@@ -315,9 +321,9 @@ impl Config {
             (
                 "estimator.min_segment_s",
                 self.estimator.min_segment_s,
-                2.0,
+                5.0 * self.estimator.solve_every_s.max(1.0),
                 60.0,
-                "[2, 60]",
+                "[5 solve_every_s (at least 5), 60]",
             ),
             (
                 "vehicle.reference_mass_kg",
@@ -350,16 +356,37 @@ impl Config {
             (
                 "estimator.window_s",
                 self.estimator.window_s,
-                10.0,
+                self.estimator.min_segment_s.max(10.0),
                 300.0,
-                "[10, 300]",
+                "[max(10, min_segment_s), 300]",
             ),
             (
                 "estimator.solve_every_s",
                 self.estimator.solve_every_s,
-                0.1,
+                0.5,
+                5.0,
+                "[0.5, 5]",
+            ),
+            (
+                "estimator.max_segment_s",
+                self.estimator.max_segment_s,
+                self.estimator.window_s.max(30.0),
+                3600.0,
+                "[max(30, window_s), 3600]",
+            ),
+            (
+                "estimator.hac_s",
+                self.estimator.hac_s,
+                0.0,
                 60.0,
-                "[0.1, 60]",
+                "[0, 60]",
+            ),
+            (
+                "alerts.false_alarms_per_hour",
+                self.alerts.false_alarms_per_hour,
+                1e-6,
+                100.0,
+                "[1e-6, 100]",
             ),
             (
                 "estimator.drag_exponent",
@@ -432,7 +459,7 @@ mod tests {
         let c = Config::load(None).unwrap();
         assert_eq!(c.alerts.max_mass_kg, 0.55);
         assert_eq!(c.alerts.land_action, LandAction::None);
-        assert_eq!(c.estimator.window_s, 30.0);
+        assert_eq!(c.estimator.window_s, 60.0);
         assert_eq!(c.link.connect, "udpin:127.0.0.1:14550");
     }
 

@@ -1,15 +1,21 @@
 //! Payload-change and land-now decisions, with stated confidence and hysteresis.
 //!
-//! Pure: a time and a mass estimate in, alerts out. With `z` the
-//! one-sided normal quantile of the confidence:
+//! Pure: a time, the current segment's mass and the changes the segment
+//! scan decided in, alerts out. With `z` the one-sided normal quantile of
+//! the confidence:
 //!
-//! - payload change: `|m - m_last| - z sd > step` for `hold` consecutive
-//!   evaluations, where `m_last` is the reference mass or the mass last
-//!   reported (so a pick-up and a later drop are both reported, once each);
-//! - land now: `m - z sd > limit` for `hold` consecutive evaluations; then
-//!   repeated every `repeat_s` while it holds, and re-armed once it fails;
-//! - no decision while the relative sd exceeds `max_rel_sd` (too little
-//!   excitation in the window), said once until the information returns.
+//! - payload change: decided upstream, by the change scan at the
+//!   configured false-alarm rate ([`crate::estimate::change`]) or by the
+//!   comparison of a new flight's first segment with the last flight's;
+//!   here it only becomes a warning that states the change, its sd and the
+//!   new mass, once per change;
+//! - land now: `m - z sd > limit` for `hold` consecutive evaluations on the
+//!   mass the caller gives for it (the segment's; right after a change,
+//!   the segment without its first block, so that the block the scan
+//!   picked as the change time does not decide); then repeated every
+//!   `repeat_s` while it holds, and re-armed once it fails;
+//! - no land-now decision while the relative sd exceeds `max_rel_sd`
+//!   (too little excitation), said once until the information returns.
 
 use crate::drag_law::MassEstimate;
 use serde::Serialize;
@@ -21,13 +27,13 @@ pub struct DetectorConfig {
     pub max_mass_kg: f64,
     /// Smallest change reported as a payload change, kg.
     pub payload_step_kg: f64,
-    /// Confidence of every decision, 0..1.
+    /// Confidence of the land-now decision, 0..1.
     pub confidence: f64,
-    /// Consecutive evaluations a condition must hold.
+    /// Consecutive evaluations the land-now condition must hold.
     pub hold: u32,
     /// Repeat period of the land-now alert, s.
     pub repeat_s: f64,
-    /// Largest relative sd at which decisions are made.
+    /// Largest relative sd at which land-now decisions are made.
     pub max_rel_sd: f64,
 }
 
@@ -67,45 +73,70 @@ pub struct Alert {
     pub text: String,
 }
 
+/// A payload change as decided upstream.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PayloadChange {
+    /// Change of mass, kg.
+    pub delta_kg: f64,
+    /// Its sd, kg.
+    pub delta_sd_kg: f64,
+    /// Mass after it, kg.
+    pub mass_kg: f64,
+}
+
 /// The detector's state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Detector {
     cfg: DetectorConfig,
     z: f64,
-    last_reported_kg: f64,
-    payload_count: u32,
     land_count: u32,
     last_land_s: Option<f64>,
     low_excitation_said: bool,
 }
 
 impl Detector {
-    /// A detector whose baseline is the reference mass.
-    pub fn new(cfg: DetectorConfig, reference_mass_kg: f64) -> Self {
+    /// A detector.
+    pub fn new(cfg: DetectorConfig) -> Self {
         Self {
             z: normal_quantile(cfg.confidence.clamp(0.5, 0.999_999)),
             cfg,
-            last_reported_kg: reference_mass_kg,
-            payload_count: 0,
             land_count: 0,
             last_land_s: None,
             low_excitation_said: false,
         }
     }
 
-    /// Evaluates one estimate (None: no estimate now, which decides nothing
-    /// and resets the hold counters).
+    /// The settings.
+    pub fn config(&self) -> &DetectorConfig {
+        &self.cfg
+    }
+
+    /// A payload change decided now: its warning (None when it is smaller
+    /// than the smallest change worth reporting).
+    pub fn payload(&self, t_s: f64, c: &PayloadChange) -> Option<Alert> {
+        (c.delta_kg.abs() >= self.cfg.payload_step_kg).then(|| {
+            alert(
+                t_s,
+                Severity::Warning,
+                format!(
+                    "Payload {:+.3} kg (+-{:.3}), mass {:.3} kg",
+                    c.delta_kg, c.delta_sd_kg, c.mass_kg
+                ),
+            )
+        })
+    }
+
+    /// Evaluates the land-now condition on `est` (None: no estimate now,
+    /// which decides nothing and resets the hold counter).
     pub fn evaluate(&mut self, t_s: f64, est: Option<MassEstimate>) -> Vec<Alert> {
         let mut out = Vec::new();
         let Some(e) = est.filter(|e| e.mass.is_finite() && e.var.is_finite() && e.mass > 0.0)
         else {
-            self.payload_count = 0;
             self.land_count = 0;
             return out;
         };
         let sd = e.sd();
         if sd / e.mass > self.cfg.max_rel_sd {
-            self.payload_count = 0;
             self.land_count = 0;
             if !self.low_excitation_said {
                 self.low_excitation_said = true;
@@ -118,21 +149,6 @@ impl Detector {
             return out;
         }
         self.low_excitation_said = false;
-        let change = e.mass - self.last_reported_kg;
-        if change.abs() - self.z * sd > self.cfg.payload_step_kg {
-            self.payload_count += 1;
-            if self.payload_count >= self.cfg.hold {
-                self.payload_count = 0;
-                self.last_reported_kg = e.mass;
-                out.push(alert(
-                    t_s,
-                    Severity::Warning,
-                    format!("Payload {change:+.3} kg, mass {:.3} kg", e.mass),
-                ));
-            }
-        } else {
-            self.payload_count = 0;
-        }
         if e.mass - self.z * sd > self.cfg.max_mass_kg {
             self.land_count += 1;
             let due = self
@@ -236,61 +252,60 @@ mod tests {
         assert!((normal_quantile(0.001) + 3.090232306).abs() < 1e-6);
     }
 
-    /// GIVEN an unchanged flight WHEN evaluated for minutes THEN nothing is raised.
+    /// GIVEN an unchanged flight below the limit WHEN evaluated for minutes THEN nothing is raised.
     #[test]
     fn unchanged_flight_raises_nothing() {
-        let mut d = Detector::new(DetectorConfig::default(), 0.455);
+        let mut d = Detector::new(DetectorConfig::default());
         for k in 0..600 {
             let wobble = 0.004 * ((k as f64) * 0.7).sin();
             assert!(d.evaluate(k as f64, est(0.455 + wobble, 0.006)).is_empty());
         }
     }
 
-    /// GIVEN a payload step above the limit WHEN it holds THEN one warning,
-    /// then LAND NOW repeated every 5 s, re-armed after it clears.
+    /// GIVEN a mass above the limit WHEN it holds THEN LAND NOW after `hold`
+    /// evaluations, repeated every 5 s, re-armed after it clears.
     #[test]
-    fn payload_step_then_land_now_with_repeat() {
-        let mut d = Detector::new(DetectorConfig::default(), 0.455);
+    fn land_now_holds_repeats_and_rearms() {
+        let mut d = Detector::new(DetectorConfig::default());
         let mut all = Vec::new();
         for k in 0..20 {
             all.extend(d.evaluate(k as f64, est(0.582, 0.006)));
         }
-        let warnings: Vec<_> = all
-            .iter()
-            .filter(|a| a.severity == Severity::Warning)
-            .collect();
-        let critical: Vec<_> = all
-            .iter()
-            .filter(|a| a.severity == Severity::Critical)
-            .collect();
-        assert_eq!(warnings.len(), 1);
-        assert!(
-            warnings[0].text.starts_with("Payload +0.127 kg"),
-            "{}",
-            warnings[0].text
-        );
         assert_eq!(
-            critical.iter().map(|a| a.t_s).collect::<Vec<_>>(),
+            all.iter().map(|a| a.t_s).collect::<Vec<_>>(),
             vec![1.0, 6.0, 11.0, 16.0]
         );
-        assert!(critical[0].text.starts_with("LAND NOW") && critical[0].text.len() <= 50);
-        assert!(
-            d.evaluate(20.0, est(0.50, 0.006)).is_empty(),
-            "hold: one evaluation is not enough"
-        );
-        let drop = d.evaluate(21.0, est(0.50, 0.006));
-        assert_eq!(drop.len(), 1);
-        assert!(
-            drop[0].text.starts_with("Payload -0.082 kg"),
-            "{}",
-            drop[0].text
-        );
-        assert!(d.evaluate(22.0, est(0.60, 0.006)).is_empty());
+        assert!(all.iter().all(|a| a.severity == Severity::Critical));
+        assert!(all[0].text.starts_with("LAND NOW") && all[0].text.len() <= 50);
+        assert!(d.evaluate(20.0, est(0.50, 0.006)).is_empty());
+        assert!(d.evaluate(21.0, est(0.60, 0.006)).is_empty(), "hold again");
+        assert_eq!(d.evaluate(22.0, est(0.60, 0.006)).len(), 1);
+    }
+
+    /// GIVEN a decided change WHEN reported THEN the warning states the
+    /// change, its sd and the new mass within 50 characters; a change
+    /// below the step is not reported.
+    #[test]
+    fn payload_warning_text() {
+        let d = Detector::new(DetectorConfig::default());
+        let c = PayloadChange {
+            delta_kg: 0.057,
+            delta_sd_kg: 0.012,
+            mass_kg: 0.512,
+        };
+        let a = d.payload(3.0, &c).unwrap();
+        assert_eq!(a.text, "Payload +0.057 kg (+-0.012), mass 0.512 kg");
+        assert_eq!(a.severity, Severity::Warning);
+        let small = PayloadChange {
+            delta_kg: -0.03,
+            ..c
+        };
+        assert!(d.payload(3.0, &small).is_none());
     }
 
     #[test]
     fn uncertain_estimates_decide_nothing_and_say_so_once() {
-        let mut d = Detector::new(DetectorConfig::default(), 0.455);
+        let mut d = Detector::new(DetectorConfig::default());
         let first = d.evaluate(0.0, est(0.9, 0.2));
         assert_eq!(first.len(), 1);
         assert_eq!(first[0].severity, Severity::Info);

@@ -1,35 +1,64 @@
 //! The one estimation path the demo, replay and the daemon drive: samples
 //! in, estimates and alerts out.
 //!
-//! Per sample, each axis's EKF is updated inline; every `solve_every_s`
-//! the IV is re-solved over the last `window_s` seconds of each axis, the
-//! ratios become masses through the calibrated drag law of that axis, the
-//! axes are fused by their variances and the detector decides. The clock
-//! is the samples' own time, so a replay decides exactly as the daemon.
+//! Per sample, each axis's EKF is updated inline and the sample goes into
+//! the segment estimator's open block ([`crate::estimate::segments`]).
+//! Every closed block (`solve_every_s`):
+//!
+//! 1. the IV over the current segment (all usable data since take-off or
+//!    since the last change, capped at `max_segment_s`) gives the ratio per
+//!    axis; the calibrated drag law of each axis makes it a mass, fused
+//!    over axes by the variances;
+//! 2. the change scan looks for a change time in the last `window_s`; one
+//!    whose statistic exceeds the threshold of the configured false-alarm
+//!    rate and whose size is at least `payload_step_kg` splits the segment
+//!    there and is reported with the change and its sd;
+//! 3. a new flight's first segment is compared with the last flight's, so
+//!    that a payload picked up on the ground is reported at take-off;
+//! 4. the detector decides LAND NOW on the segment's mass.
+//!
+//! The clock is the samples' own time, so a replay decides exactly as the
+//! daemon.
 
-use crate::detect::{Alert, Detector, DetectorConfig};
+use crate::detect::{Alert, Detector, DetectorConfig, PayloadChange};
 use crate::drag_law::{DragLaw, MassEstimate};
 use crate::error::{EstimateError, Result};
+use crate::estimate::change::Parts;
 use crate::estimate::ekf::{Ekf, EkfConfig};
 use crate::estimate::fuse::fuse;
-use crate::estimate::iv::{self, IvOptions};
-use crate::estimate::{Method, RatioEstimate, estimate_all};
+use crate::estimate::iv::{self, IvOptions, Prefilter};
+use crate::estimate::segment_solve::RunRatio;
+use crate::estimate::segments::{SegmentConfig, SegmentTracker};
+use crate::estimate::{Method, RatioEstimate};
 pub use crate::sample::AxisSample;
 use crate::sample::AxisSeries;
 use std::collections::BTreeMap;
+
+/// A segment whose best change candidate stays below this statistic
+/// (three sd) counts as free of changes.
+const CLEAN_STAT: f64 = 9.0;
 
 /// Pipeline settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PipelineConfig {
     /// Sample time, s.
     pub ts: f64,
-    /// Sliding IV window, s.
+    /// How far back the change scan looks for a change time, s.
     pub window_s: f64,
-    /// Shortest window solved, s.
+    /// Shortest first segment of a flight that is published, s.
     pub min_window_s: f64,
-    /// Re-solve period, s.
+    /// Block length and decision period, s.
     pub solve_every_s: f64,
-    /// IV options.
+    /// Longest stretch of data one estimate uses, s.
+    pub max_segment_s: f64,
+    /// Correlation time between blocks allowed for in the stated sd, s.
+    pub hac_s: f64,
+    /// Payload warnings per flight hour allowed on an unchanged vehicle.
+    pub false_alarms_per_hour: f64,
+    /// Smallest relative change of the ratio that splits a segment when
+    /// no drag law gives masses.
+    pub min_relative_change: f64,
+    /// IV options (basis and prefilter clip of the segment IV).
     pub iv: IvOptions,
     /// Per-sample random walk variance of the EKF's ratio (tracking; the
     /// paper's 1.25e-10 would take minutes to follow a payload).
@@ -43,29 +72,90 @@ impl PipelineConfig {
     pub fn new(ts: f64) -> Self {
         Self {
             ts,
-            window_s: 30.0,
+            window_s: 60.0,
             min_window_s: 10.0,
             solve_every_s: 1.0,
+            max_segment_s: 600.0,
+            hac_s: 5.0,
+            false_alarms_per_hour: 0.01,
+            min_relative_change: 0.1,
             iv: IvOptions::bias_robust(),
             ekf_q_a: 1e-6,
             detector: DetectorConfig::default(),
         }
     }
+
+    /// The segment estimator's settings.
+    pub fn segments(&self) -> SegmentConfig {
+        let clip_tau_s = match self.iv.prefilter {
+            Prefilter::Structured { clip_tau_s, .. } => clip_tau_s,
+            _ => 0.5,
+        };
+        SegmentConfig {
+            ts: self.ts,
+            block_s: self.solve_every_s,
+            window_s: self.window_s,
+            min_segment_s: self.min_window_s,
+            max_segment_s: self.max_segment_s,
+            hac_s: self.hac_s,
+            false_alarms_per_hour: self.false_alarms_per_hour,
+            basis_time_constants_s: self.iv.basis_time_constants_s.clone(),
+            clip_tau_s,
+        }
+    }
 }
 
-/// What one re-solve produced.
+/// A change the segment estimator decided.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Change {
+    /// Estimated time of the change, s (a take-off for a change between flights).
+    pub t_s: f64,
+    /// When it was decided, s.
+    pub detected_t_s: f64,
+    /// Change of mass, kg (with a calibration).
+    pub delta_kg: Option<f64>,
+    /// Its sd, kg.
+    pub delta_sd_kg: Option<f64>,
+    /// The mass after it: the mass before plus the change, kg.
+    pub mass_after_kg: Option<f64>,
+    /// Relative change of the ratio.
+    pub rel_change: f64,
+    /// Its sd.
+    pub rel_sd: f64,
+    /// The scan statistic (chi-square scale; its threshold in [`Pipeline::threshold`]).
+    pub stat: f64,
+}
+
+/// One segment: a stretch of flight of one mass.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    /// Start, s.
+    pub t_start_s: f64,
+    /// End (the last block so far for the current one), s.
+    pub t_end_s: f64,
+    /// Fused IV mass (with a calibration).
+    pub mass: Option<MassEstimate>,
+    /// Ratio and its sd per axis, 1/s.
+    pub ratio: Vec<Option<(f64, f64)>>,
+}
+
+/// What one closed block produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Output {
     /// Time, s.
     pub t_s: f64,
-    /// IV mass fused over axes (None: no valid estimate).
+    /// The current segment's IV mass fused over axes (None: no valid estimate).
     pub mass: Option<MassEstimate>,
     /// EKF mass fused over axes.
     pub mass_ekf: Option<MassEstimate>,
     /// Change against the reference mass, kg.
     pub change_kg: Option<f64>,
-    /// Ratio and its sd per axis from the IV, 1/s.
+    /// Ratio and its sd per axis from the segment IV, 1/s.
     pub ratio: Vec<Option<(f64, f64)>>,
+    /// Start of the current segment, s.
+    pub segment_start_s: Option<f64>,
+    /// A change decided now.
+    pub change: Option<Change>,
     /// Alerts raised now.
     pub alerts: Vec<Alert>,
 }
@@ -75,10 +165,16 @@ pub struct Output {
 pub struct Pipeline {
     cfg: PipelineConfig,
     laws: Option<Vec<DragLaw>>,
-    buffers: Vec<AxisSeries>,
+    tracker: SegmentTracker,
     ekfs: Vec<Ekf>,
     detector: Detector,
-    next_solve_s: f64,
+    /// Closed segments, oldest first.
+    segments: Vec<Segment>,
+    /// The current segment as last solved.
+    current: Option<Segment>,
+    /// The last flight's last segment, until this flight's is compared with it.
+    compare_with: Option<Segment>,
+    changes: Vec<Change>,
     t_s: f64,
 }
 
@@ -92,15 +188,11 @@ impl Pipeline {
                 laws.as_ref().map_or(0, |l| l.len())
             )));
         }
-        let timing_ok = cfg.ts > 0.0
-            && cfg.ts.is_finite()
-            && cfg.window_s >= cfg.min_window_s
-            && cfg.min_window_s > 0.0
-            && cfg.solve_every_s > 0.0;
+        let timing_ok = cfg.ts > 0.0 && cfg.ts.is_finite() && cfg.window_s >= cfg.min_window_s;
         if !timing_ok {
             return Err(EstimateError::InvalidArgument("pipeline timing".into()));
         }
-        let m_ref = laws.as_ref().map_or(f64::NAN, |l| l[0].m_ref);
+        let tracker = SegmentTracker::new(cfg.segments(), axes)?;
         let mut ekf_cfg = EkfConfig::paper(cfg.ts);
         ekf_cfg.q[2] = cfg.ekf_q_a;
         let ekfs = (0..axes)
@@ -112,120 +204,346 @@ impl Pipeline {
             })
             .collect();
         Ok(Self {
-            detector: Detector::new(cfg.detector, m_ref),
-            buffers: vec![AxisSeries::default(); axes],
-            next_solve_s: f64::NAN,
+            detector: Detector::new(cfg.detector),
+            tracker,
             cfg,
             laws,
             ekfs,
+            segments: Vec::new(),
+            current: None,
+            compare_with: None,
+            changes: Vec::new(),
             t_s: 0.0,
         })
     }
 
-    /// The data so far is another segment: the IV window restarts (never
-    /// bridging a gap), the EKFs keep their ratio but restart their state.
+    /// The data so far is another flight (a gap or a landing): the segment
+    /// ends; the next flight's first segment is compared with it.
     pub fn break_segment(&mut self) {
-        for buf in &mut self.buffers {
-            *buf = AxisSeries::default();
+        if let Some(seg) = self.current.take() {
+            if seg.mass.is_some() || seg.ratio.iter().any(|r| r.is_some()) {
+                self.compare_with = Some(seg.clone());
+            }
+            self.segments.push(seg);
         }
+        self.tracker.new_flight();
         for ekf in &mut self.ekfs {
             ekf.restart_kinematics();
         }
-        self.next_solve_s = f64::NAN;
     }
 
     /// Feeds one sample (one entry per axis) at time `t_s`; returns an output
-    /// when a re-solve was due.
+    /// when a block closed and the segment has an estimate to publish.
     pub fn push(&mut self, t_s: f64, axes: &[AxisSample]) -> Option<Output> {
-        for ((buf, ekf), s) in self.buffers.iter_mut().zip(&mut self.ekfs).zip(axes) {
+        for (ekf, s) in self.ekfs.iter_mut().zip(axes) {
             ekf.update(s.gyro, s.accel);
-            buf.gyro.push(s.gyro);
-            buf.accel.push(s.accel);
-            buf.reference.push(s.reference);
         }
         self.t_s = t_s;
-        let cap = (self.cfg.window_s / self.cfg.ts).round() as usize;
-        for buf in &mut self.buffers {
-            if buf.len() > 2 * cap {
-                // amortised trimming: keep memory bounded, copy rarely
-                let cut = buf.len() - cap;
-                buf.gyro.drain(..cut);
-                buf.accel.drain(..cut);
-                buf.reference.drain(..cut);
-            }
+        if !self.tracker.push(t_s, axes) || !self.tracker.publishable() {
+            return None;
         }
-        if self.next_solve_s.is_nan() {
-            self.next_solve_s = t_s + self.cfg.min_window_s;
-        }
-        (t_s >= self.next_solve_s).then(|| {
-            self.next_solve_s = t_s + self.cfg.solve_every_s;
-            self.solve()
-        })
+        Some(self.decide())
     }
 
-    fn solve(&mut self) -> Output {
-        let mut ratio = Vec::new();
-        let mut masses = Vec::new();
-        let mut ekf_masses = Vec::new();
-        for (i, (buf, ekf)) in self.buffers.iter().zip(&self.ekfs).enumerate() {
-            let est = iv::estimate(&self.window(buf), self.cfg.ts, &self.cfg.iv).ok();
-            ratio.push(est.map(|e| (e.a, e.sd())));
-            let Some(law) = self.laws.as_ref().map(|l| &l[i]) else {
-                continue;
-            };
-            if let Some(m) = est.and_then(|e| law.mass(e.a, e.var_a).ok()) {
-                masses.push(m);
-            }
-            if let Ok(m) = law.mass(ekf.a(), ekf.var_a()) {
-                ekf_masses.push(m);
+    /// The statistic a change must exceed (chi-square scale).
+    pub fn threshold(&self) -> f64 {
+        self.tracker.threshold()
+    }
+
+    fn decide(&mut self) -> Output {
+        let t = self.t_s;
+        let mut ratios = self.tracker.ratios();
+        let mut change = self.scan_for_change(&ratios);
+        if change.is_some() {
+            ratios = self.tracker.ratios();
+        }
+        let mass = self.fused_mass(&ratios);
+        let start = self.tracker.block_start_s(0);
+        self.current = Some(Segment {
+            t_start_s: start.unwrap_or(t),
+            t_end_s: t,
+            mass,
+            ratio: ratios
+                .iter()
+                .map(|r| r.as_ref().map(|r| (r.a, r.sd())))
+                .collect(),
+        });
+        if change.is_none() {
+            change = self.compare_flights();
+        }
+        let mut alerts = Vec::new();
+        if let Some(c) = change {
+            self.changes.push(c);
+            let pc = c
+                .delta_kg
+                .zip(c.delta_sd_kg)
+                .zip(c.mass_after_kg)
+                .map(|((d, sd), m)| PayloadChange {
+                    delta_kg: d,
+                    delta_sd_kg: sd,
+                    mass_kg: m,
+                });
+            if let Some(a) = pc.and_then(|pc| self.detector.payload(t, &pc)) {
+                alerts.push(a);
             }
         }
-        // an axis without an estimate (no manoeuvres on it) drops out of the fusion
-        let mass = fuse(&masses);
-        let alerts = if self.laws.is_some() {
-            self.detector.evaluate(self.t_s, mass)
-        } else {
-            Vec::new()
-        };
+        if self.laws.is_some() {
+            let land = self.land_mass(&ratios);
+            alerts.extend(self.detector.evaluate(t, land));
+        }
         let m_ref = self.laws.as_ref().map(|l| l[0].m_ref);
         Output {
-            t_s: self.t_s,
+            t_s: t,
             mass,
-            mass_ekf: fuse(&ekf_masses),
+            mass_ekf: self.ekf_mass(),
             change_kg: mass.zip(m_ref).map(|(m, r)| m.mass - r),
-            ratio,
+            ratio: self
+                .current
+                .as_ref()
+                .map(|s| s.ratio.clone())
+                .unwrap_or_default(),
+            segment_start_s: start,
+            change,
             alerts,
         }
     }
 
-    /// The last `window_s` seconds of one axis.
-    fn window<'a>(&self, buf: &'a AxisSeries) -> crate::sample::AxisView<'a> {
-        let cap = (self.cfg.window_s / self.cfg.ts).round() as usize;
-        buf.window(buf.len().saturating_sub(cap), buf.len())
+    /// Step 2: a change in the segment, decided, and the segment split there.
+    fn scan_for_change(&mut self, ratios: &[Option<RunRatio>]) -> Option<Change> {
+        let c = self.tracker.candidate(ratios);
+        // no sign of a change at three sd: the segment may teach its noise scale
+        self.tracker
+            .learn(ratios, c.as_ref().is_none_or(|c| c.stat < CLEAN_STAT));
+        let c = c?;
+        if c.stat <= self.tracker.threshold() {
+            return None;
+        }
+        // the two parts to first order (module change): a short part right
+        // after a pass start is better not solved on its own
+        let part = |f: fn(&Parts) -> (f64, f64)| -> Vec<Option<(f64, f64)>> {
+            ratios
+                .iter()
+                .zip(&c.parts)
+                .map(|(r, p)| {
+                    let (r, p) = (r.as_ref()?, p.as_ref()?);
+                    let (d, v) = f(p);
+                    Some((r.a + d, v.max(0.0).sqrt()))
+                })
+                .collect()
+        };
+        let delta = self.mass_change_of(
+            &part(|p| (p.before, p.var_before)),
+            &part(|p| (p.after, p.var_after)),
+        );
+        if !self.worth_reporting(delta, c.rel_change, c.rel_sd) {
+            return None;
+        }
+        let before: Vec<Option<RunRatio>> = (0..ratios.len())
+            .map(|i| self.tracker.ratio_between(i, 0, c.block))
+            .collect();
+        if !self.confirmed(&before, c.block) {
+            return None;
+        }
+        let t_change = self.tracker.block_start_s(c.block)?;
+        let closed = Segment {
+            t_start_s: self.tracker.block_start_s(0).unwrap_or(t_change),
+            t_end_s: t_change,
+            mass: self.fused_mass(&before),
+            ratio: before
+                .iter()
+                .map(|r| r.as_ref().map(|r| (r.a, r.sd())))
+                .collect(),
+        };
+        self.tracker.split(c.block).ok()?;
+        let mass_after_kg = closed.mass.zip(delta).map(|(m, d)| m.mass + d.0);
+        self.segments.push(closed);
+        self.compare_with = None;
+        Some(Change {
+            t_s: t_change,
+            detected_t_s: self.t_s,
+            delta_kg: delta.map(|d| d.0),
+            delta_sd_kg: delta.map(|d| d.1),
+            mass_after_kg,
+            rel_change: c.rel_change,
+            rel_sd: c.rel_sd,
+            stat: c.stat,
+        })
     }
 
-    /// Every method on the current window of every axis, the EKF as the
-    /// pipeline runs it: for a summary at the end of a log.
-    pub fn window_estimates(&self) -> BTreeMap<Method, Vec<Option<RatioEstimate>>> {
-        let methods = [Method::Ls, Method::Iv, Method::Ivb];
-        let mut out: BTreeMap<Method, Vec<Option<RatioEstimate>>> = BTreeMap::new();
-        for (buf, ekf) in self.buffers.iter().zip(&self.ekfs) {
-            let view = self.window(buf);
-            for (m, e) in estimate_all(&view, self.cfg.ts, &methods) {
-                out.entry(m).or_default().push(e);
+    /// Step 3: this flight's first segment against the last flight's.
+    fn compare_flights(&mut self) -> Option<Change> {
+        let last = self.compare_with.as_ref()?;
+        let cur = self.current.clone()?;
+        let (mut w, mut wr) = (0.0, 0.0);
+        let mut before = Vec::new();
+        let mut after = Vec::new();
+        for (b, a) in last.ratio.iter().zip(&cur.ratio) {
+            let (Some(b), Some(a)) = (b, a) else {
+                before.push(None);
+                after.push(None);
+                continue;
+            };
+            let r = (a.0 - b.0) / b.0;
+            let v = (a.1 * a.1 + b.1 * b.1) / (b.0 * b.0);
+            w += 1.0 / v;
+            wr += r / v;
+            before.push(Some(*b));
+            after.push(Some(*a));
+        }
+        if w <= 0.0 {
+            return None;
+        }
+        let r = wr / w;
+        let stat = r * r * w;
+        if stat <= self.tracker.threshold() {
+            return None;
+        }
+        let delta = self.mass_change_of(&before, &after);
+        if !self.worth_reporting(delta, r, (1.0 / w).sqrt()) {
+            return None;
+        }
+        self.compare_with = None;
+        let mass_after_kg = cur.mass.map(|m| m.mass);
+        Some(Change {
+            t_s: cur.t_start_s,
+            detected_t_s: self.t_s,
+            delta_kg: delta.map(|d| d.0),
+            delta_sd_kg: delta.map(|d| d.1),
+            mass_after_kg,
+            rel_change: r,
+            rel_sd: (1.0 / w).sqrt(),
+            stat,
+        })
+    }
+
+    /// The scan's first-order parts confirmed by solving them: the two
+    /// parts' own IV ratios and stated variances must differ by at least
+    /// half the threshold's statistic too. This is a check of the
+    /// linearisation (a part whose information share it gets wrong makes a
+    /// large statistic from nothing), not a second test at full strength:
+    /// a short part's stated variance is conservative by 15 to 20 %.
+    fn confirmed(&self, before: &[Option<RunRatio>], at: usize) -> bool {
+        let n = self.tracker.blocks();
+        let (mut w, mut wr) = (0.0, 0.0);
+        for (i, b) in before.iter().enumerate() {
+            let (Some(b), Some(a)) = (b, self.tracker.ratio_between(i, at, n)) else {
+                continue;
+            };
+            let r = (a.a - b.a) / b.a;
+            let v = (a.var + b.var) / (b.a * b.a);
+            w += 1.0 / v;
+            wr += r / v;
+        }
+        w > 0.0 && (wr / w).powi(2) * w > 0.5 * self.tracker.threshold()
+    }
+
+    /// A significant change is reported (and splits the segment) when it is
+    /// at least the smallest change worth reporting and known to within
+    /// it: a change whose sd exceeds the step says more about the noise
+    /// than about the payload (model mismatch, gusts).
+    fn worth_reporting(&self, delta: Option<(f64, f64)>, rel: f64, rel_sd: f64) -> bool {
+        match delta {
+            Some((d, sd)) => {
+                let step = self.cfg.detector.payload_step_kg;
+                d.abs() >= step && sd <= step
             }
-            let pipeline_ekf = (!buf.is_empty()).then(|| RatioEstimate {
-                a: ekf.a(),
-                var_a: ekf.var_a(),
-                theta: [f64::NAN; 3],
-                cov_theta: nalgebra::Matrix3::from_element(f64::NAN),
-                residual_var: f64::NAN,
-                misfit: f64::NAN,
-                samples: buf.len(),
+            None => {
+                let step = self.cfg.min_relative_change;
+                self.laws.is_none() && rel.abs() >= step && rel_sd <= step
+            }
+        }
+    }
+
+    /// The mass change between two sets of per-axis ratios `(a, sd)` and its
+    /// sd from the ratios alone (the calibration's own uncertainty moves
+    /// both masses alike), fused over axes.
+    fn mass_change_of(
+        &self,
+        before: &[Option<(f64, f64)>],
+        after: &[Option<(f64, f64)>],
+    ) -> Option<(f64, f64)> {
+        let laws = self.laws.as_ref()?;
+        let mut deltas = Vec::new();
+        for ((law, b), a) in laws.iter().zip(before).zip(after) {
+            let (Some(b), Some(a)) = (b, a) else { continue };
+            let (Ok(mb), Ok(ma)) = (law.mass(b.0, 0.0), law.mass(a.0, 0.0)) else {
+                continue;
+            };
+            let k = 1.0 / (1.0 - law.gamma);
+            let var = (k * mb.mass * b.1 / b.0).powi(2) + (k * ma.mass * a.1 / a.0).powi(2);
+            deltas.push(MassEstimate {
+                mass: ma.mass - mb.mass,
+                var,
             });
-            out.entry(Method::Ekf).or_default().push(pipeline_ekf);
+        }
+        fuse(&deltas).map(|d| (d.mass, d.sd()))
+    }
+
+    /// The mass LAND NOW is decided on: the segment's; right after a change
+    /// the segment without its first block (the block the scan chose as
+    /// the change time is the one its choice biases most), and nothing
+    /// while that part is too short to solve.
+    fn land_mass(&self, ratios: &[Option<RunRatio>]) -> Option<MassEstimate> {
+        let n = self.tracker.blocks();
+        let window = (self.cfg.window_s / self.cfg.solve_every_s).round() as usize;
+        if !self.tracker.after_change() || n >= window {
+            return self.fused_mass(ratios);
+        }
+        let guarded: Vec<Option<RunRatio>> = (0..ratios.len())
+            .map(|i| self.tracker.ratio_between(i, 1, n))
+            .collect();
+        self.fused_mass(&guarded)
+    }
+
+    fn fused_mass(&self, ratios: &[Option<RunRatio>]) -> Option<MassEstimate> {
+        let laws = self.laws.as_ref()?;
+        let masses: Vec<MassEstimate> = laws
+            .iter()
+            .zip(ratios)
+            .filter_map(|(law, r)| r.as_ref().and_then(|r| law.mass(r.a, r.var).ok()))
+            .collect();
+        fuse(&masses)
+    }
+
+    fn ekf_mass(&self) -> Option<MassEstimate> {
+        let laws = self.laws.as_ref()?;
+        let masses: Vec<MassEstimate> = laws
+            .iter()
+            .zip(&self.ekfs)
+            .filter_map(|(law, ekf)| law.mass(ekf.a(), ekf.var_a()).ok())
+            .collect();
+        fuse(&masses)
+    }
+
+    /// Every method over the current segment of every axis: the segment IV
+    /// (`ivb`, what the pipeline publishes), the paper IV (no constant) and
+    /// LS on the same blocks, and the EKF as the pipeline runs it.
+    pub fn method_estimates(&self) -> BTreeMap<Method, Vec<Option<(f64, f64)>>> {
+        let mut out: BTreeMap<Method, Vec<Option<(f64, f64)>>> = BTreeMap::new();
+        let seg = self.current.as_ref();
+        for (i, (ls, paper)) in self.tracker.other_methods().into_iter().enumerate() {
+            let ivb = seg.and_then(|s| s.ratio.get(i).copied().flatten());
+            out.entry(Method::Ivb).or_default().push(ivb);
+            out.entry(Method::Iv)
+                .or_default()
+                .push(paper.map(|p| (p.a, p.var)));
+            out.entry(Method::Ls).or_default().push(ls);
+            let e = &self.ekfs[i];
+            out.entry(Method::Ekf)
+                .or_default()
+                .push(seg.is_some().then(|| (e.a(), e.var_a())));
         }
         out
+    }
+
+    /// Closed segments and the current one, oldest first.
+    pub fn segments(&self) -> Vec<Segment> {
+        self.segments.iter().chain(&self.current).cloned().collect()
+    }
+
+    /// Every change decided so far.
+    pub fn changes(&self) -> &[Change] {
+        &self.changes
     }
 
     /// The calibrated drag laws, if any.
@@ -245,7 +563,7 @@ pub fn calibrate(
 ) -> Result<Vec<DragLaw>> {
     axes.iter()
         .map(|a| {
-            let e = iv::estimate(&a.view(), ts, opts)?;
+            let e: RatioEstimate = iv::estimate(&a.view(), ts, opts)?;
             DragLaw::from_one(
                 crate::drag_law::ReferenceFlight {
                     mass: mass_kg,
@@ -264,7 +582,7 @@ mod tests {
     use crate::detect::Severity;
     use crate::sim::{PayloadStep, Scenario, simulate};
 
-    fn run_flight(payload: Option<PayloadStep>, seed: u64) -> Vec<Output> {
+    fn run_flight(payload: Option<PayloadStep>, seed: u64) -> (Vec<Output>, Pipeline) {
         let mut cal = Scenario::paper(0.455, seed);
         cal.pitch = true;
         let cf = simulate(&cal);
@@ -287,33 +605,34 @@ mod tests {
             accel: a.accel[k],
             reference: a.reference[k],
         };
-        (0..s.n)
+        let out = (0..s.n)
             .filter_map(|k| pipe.push(k as f64 * s.ts, &[sample(&f.roll, k), sample(p, k)]))
-            .collect()
+            .collect();
+        (out, pipe)
     }
 
-    /// GIVEN a calibrated vehicle WHEN it flies unchanged THEN no alert, and
-    /// the mass stays within its stated uncertainty.
+    /// GIVEN a calibrated vehicle WHEN it flies unchanged THEN no alert, one
+    /// segment, and the mass stays within its stated uncertainty.
     #[test]
     fn unchanged_flight_is_quiet_and_right() {
-        let out = run_flight(None, 21);
+        let (out, pipe) = run_flight(None, 21);
+        let alerts: Vec<_> = out.iter().flat_map(|o| o.alerts.clone()).collect();
         assert!(
-            out.iter()
-                .all(|o| o.alerts.iter().all(|a| a.severity == Severity::Info)),
-            "{:?}",
-            out.iter()
-                .flat_map(|o| o.alerts.clone())
-                .collect::<Vec<_>>()
+            alerts.iter().all(|a| a.severity == Severity::Info),
+            "{alerts:?}"
         );
+        assert!(pipe.changes().is_empty(), "{:?}", pipe.changes());
+        assert_eq!(pipe.segments().len(), 1);
         let last = out.last().unwrap().mass.unwrap();
         assert!((last.mass - 0.455).abs() < 4.0 * last.sd(), "{last:?}");
     }
 
-    /// GIVEN a 127 g pick-up at 25 s WHEN tracked THEN a payload warning and
-    /// LAND NOW (582 g > 550 g) follow the step, and nothing before it.
+    /// GIVEN a 127 g pick-up at 25 s WHEN tracked THEN the change is found
+    /// near 25 s, a payload warning and LAND NOW (582 g > 550 g) follow it,
+    /// nothing comes before it, and the new segment starts at the change.
     #[test]
     fn payload_pick_up_raises_warning_then_land_now() {
-        let out = run_flight(
+        let (out, pipe) = run_flight(
             Some(PayloadStep {
                 at_s: 25.0,
                 kg: 0.127,
@@ -327,15 +646,18 @@ mod tests {
                 .all(|a| a.t_s > 25.0 || a.severity == Severity::Info),
             "{alerts:?}"
         );
+        let warn = alerts.iter().find(|a| a.severity == Severity::Warning);
+        assert!(warn.is_some_and(|w| w.t_s < 35.0), "{alerts:?}");
+        let land = alerts.iter().find(|a| a.severity == Severity::Critical);
+        assert!(land.is_some_and(|w| w.t_s < 40.0), "{alerts:?}");
+        let c = pipe.changes()[0];
+        assert!((c.t_s - 25.0).abs() <= 2.0, "{c:?}");
         assert!(
-            alerts.iter().any(|a| a.severity == Severity::Warning),
-            "{alerts:?}"
-        );
-        assert!(
-            alerts.iter().any(|a| a.severity == Severity::Critical),
-            "{alerts:?}"
+            (c.delta_kg.unwrap() - 0.127).abs() < 4.0 * c.delta_sd_kg.unwrap(),
+            "{c:?}"
         );
         let last = out.last().unwrap().mass.unwrap();
         assert!((last.mass - 0.582).abs() < 4.0 * last.sd(), "{last:?}");
+        assert_eq!(pipe.segments().len(), 2);
     }
 }

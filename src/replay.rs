@@ -4,7 +4,7 @@
 
 use crate::calibration::{AXES, Calibration};
 use crate::detect::Alert;
-use crate::estimate::{Method, RatioEstimate};
+use crate::estimate::Method;
 pub use crate::ingest::{FlightSample, Ingest, Ingested, LogStats, ReaderConfig, read_log};
 use crate::pipeline::{Output, Pipeline, PipelineConfig};
 use serde::Serialize;
@@ -43,12 +43,14 @@ pub struct Row {
     pub a_pitch_sd: Option<f64>,
     /// Relative sd of the mass (the excitation measure).
     pub rel_sd: Option<f64>,
+    /// Start of the segment the mass is over, log time s.
+    pub segment_start_s: Option<f64>,
     /// Alerts raised at this time, joined by " | ".
     pub alerts: String,
 }
 
 impl Row {
-    fn of(o: &Output) -> Self {
+    fn of(o: &Output, to_log: f64) -> Self {
         let axis = |i: usize| o.ratio.get(i).copied().flatten();
         Self {
             t_s: o.t_s,
@@ -61,6 +63,7 @@ impl Row {
             a_pitch: axis(1).map(|r| r.0),
             a_pitch_sd: axis(1).map(|r| r.1),
             rel_sd: o.mass.map(|m| m.sd() / m.mass),
+            segment_start_s: o.segment_start_s.map(|t| t + to_log),
             alerts: o
                 .alerts
                 .iter()
@@ -97,6 +100,40 @@ pub struct MessagesSummary {
     pub by_type: BTreeMap<String, u64>,
 }
 
+/// One segment of a summary (interface.md), log time.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SegmentSummary {
+    /// Start, s since the first record.
+    pub t_start_s: f64,
+    /// End, s.
+    pub t_end_s: f64,
+    /// Fused IV mass, kg.
+    pub mass_kg: Option<f64>,
+    /// Its sd, kg.
+    pub mass_sd_kg: Option<f64>,
+    /// Axes with an estimate.
+    pub axes: Vec<String>,
+}
+
+/// One decided change of a summary (interface.md), log time.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ChangeSummary {
+    /// Estimated time of the change, s since the first record.
+    pub t_s: f64,
+    /// When it was decided, s.
+    pub detected_t_s: f64,
+    /// Change of mass, kg.
+    pub delta_kg: Option<f64>,
+    /// Its sd, kg.
+    pub delta_sd_kg: Option<f64>,
+    /// Relative change of the drag-to-mass ratio.
+    pub ratio_change: f64,
+    /// The scan statistic and its threshold (chi-square scale).
+    pub statistic: f64,
+    /// The threshold of the configured false-alarm rate.
+    pub threshold: f64,
+}
+
 /// Sample counters of a summary.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SamplesSummary {
@@ -125,8 +162,12 @@ pub struct Summary {
     pub payload_change_kg: Option<f64>,
     /// The method behind `mass_kg`.
     pub method: String,
-    /// Every method on the final window.
+    /// Every method on the last segment.
     pub estimates: BTreeMap<String, MethodSummary>,
+    /// The segments, oldest first.
+    pub segments: Vec<SegmentSummary>,
+    /// The changes decided.
+    pub changes: Vec<ChangeSummary>,
     /// Every alert raised.
     pub alerts: Vec<Alert>,
     /// Frames.
@@ -149,6 +190,8 @@ pub fn replay<R: Read>(
     let mut alerts = Vec::new();
     let mut last: Option<Output> = None;
     let mut setup_error = None;
+    // log time minus sensor time, for stamping (the pipeline runs on the IMU clock)
+    let mut to_log = 0.0;
     let stats = read_log(r, &cfg.reader, |s| {
         if pipeline.is_none() && setup_error.is_none() {
             let mut pc = cfg.pipeline.clone();
@@ -162,13 +205,14 @@ pub fn replay<R: Read>(
         if s.new_segment {
             p.break_segment();
         }
+        to_log = s.t_s - s.sensor_s;
         if let Some(mut out) = p.push(s.sensor_s, &s.axes[..axes]) {
             // the pipeline runs on the IMU's clock; rows and alerts on log time
             out.t_s = s.t_s;
             for a in &mut out.alerts {
                 a.t_s = s.t_s;
             }
-            on_row(&Row::of(&out));
+            on_row(&Row::of(&out, to_log));
             alerts.extend(out.alerts.iter().cloned());
             last = Some(out);
         }
@@ -178,6 +222,7 @@ pub fn replay<R: Read>(
         last: last.as_ref(),
         calibrated: calibration.is_some(),
         setup_error,
+        to_log,
     };
     Ok(summarise(file, &stats, outcome, alerts, cfg))
 }
@@ -188,6 +233,7 @@ struct Outcome<'a> {
     last: Option<&'a Output>,
     calibrated: bool,
     setup_error: Option<String>,
+    to_log: f64,
 }
 
 fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (&'static str, String) {
@@ -212,15 +258,13 @@ fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (&'static st
 fn method_summaries(p: &Pipeline) -> BTreeMap<String, MethodSummary> {
     let laws = p.laws();
     let mut out = BTreeMap::new();
-    for (method, per_axis) in p.window_estimates() {
+    for (method, per_axis) in p.method_estimates() {
         let mut ratio = BTreeMap::new();
         let mut masses = Vec::new();
         for (i, e) in per_axis.iter().enumerate() {
-            let Some(e): Option<&RatioEstimate> = e.as_ref() else {
-                continue;
-            };
-            ratio.insert(AXES[i].to_string(), [e.a, e.sd()]);
-            if let Some(m) = laws.and_then(|l| l[i].mass(e.a, e.var_a).ok()) {
+            let Some((a, var)) = *e else { continue };
+            ratio.insert(AXES[i].to_string(), [a, var.max(0.0).sqrt()]);
+            if let Some(m) = laws.and_then(|l| l[i].mass(a, var).ok()) {
                 masses.push(m);
             }
         }
@@ -235,6 +279,40 @@ fn method_summaries(p: &Pipeline) -> BTreeMap<String, MethodSummary> {
         );
     }
     out
+}
+
+fn segment_summaries(p: &Pipeline, to_log: f64) -> Vec<SegmentSummary> {
+    p.segments()
+        .iter()
+        .map(|s| SegmentSummary {
+            t_start_s: s.t_start_s + to_log,
+            t_end_s: s.t_end_s + to_log,
+            mass_kg: s.mass.map(|m| m.mass),
+            mass_sd_kg: s.mass.map(|m| m.sd()),
+            axes: s
+                .ratio
+                .iter()
+                .zip(AXES)
+                .filter(|(r, _)| r.is_some())
+                .map(|(_, n)| n.to_string())
+                .collect(),
+        })
+        .collect()
+}
+
+fn change_summaries(p: &Pipeline, to_log: f64) -> Vec<ChangeSummary> {
+    p.changes()
+        .iter()
+        .map(|c| ChangeSummary {
+            t_s: c.t_s + to_log,
+            detected_t_s: c.detected_t_s + to_log,
+            delta_kg: c.delta_kg,
+            delta_sd_kg: c.delta_sd_kg,
+            ratio_change: c.rel_change,
+            statistic: c.stat,
+            threshold: p.threshold(),
+        })
+        .collect()
 }
 
 fn summarise(
@@ -277,6 +355,14 @@ fn summarise(
         payload_change_kg: o.last.and_then(|l| l.change_kg),
         method: Method::Ivb.name().to_string(),
         estimates: o.pipeline.map(method_summaries).unwrap_or_default(),
+        segments: o
+            .pipeline
+            .map(|p| segment_summaries(p, o.to_log))
+            .unwrap_or_default(),
+        changes: o
+            .pipeline
+            .map(|p| change_summaries(p, o.to_log))
+            .unwrap_or_default(),
         alerts,
         messages: MessagesSummary {
             read: m.read,

@@ -14,6 +14,11 @@ pub fn pipeline(cfg: &Config, ts: f64) -> PipelineConfig {
     let mut p = PipelineConfig::new(ts);
     p.window_s = cfg.estimator.window_s;
     p.solve_every_s = cfg.estimator.solve_every_s;
+    p.min_window_s = cfg.estimator.min_segment_s;
+    p.max_segment_s = cfg.estimator.max_segment_s;
+    p.hac_s = cfg.estimator.hac_s;
+    p.false_alarms_per_hour = cfg.alerts.false_alarms_per_hour;
+    p.min_relative_change = cfg.alerts.payload_step_kg / cfg.vehicle.reference_mass_kg;
     p.ekf_q_a = cfg.estimator.ekf_q_a;
     p.detector.max_mass_kg = cfg.alerts.max_mass_kg;
     p.detector.payload_step_kg = cfg.alerts.payload_step_kg;

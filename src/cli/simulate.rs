@@ -3,7 +3,7 @@
 use super::{Axes, UsageError};
 use anyhow::Context;
 use massest::mavlink::flight_log::{LogOptions, write_flight};
-use massest::sim::{PayloadStep, Scenario, simulate};
+use massest::sim::{Mismatch, PayloadStep, Scenario, simulate};
 use serde_json::json;
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -47,6 +47,10 @@ pub struct Args {
     /// Time on the ground before take-off and after landing, s.
     #[arg(long, default_value_t = 5.0)]
     pub ground_s: f64,
+    /// Physics the estimator's model leaves out (docs/results.md): rotor
+    /// drag growing with thrust, body drag, wind gusts, climb and sink.
+    #[arg(long)]
+    pub mismatch: bool,
     /// MAVLink version of the frames.
     #[arg(long, default_value_t = 2)]
     pub mavlink: u8,
@@ -112,6 +116,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     s.gyro_bias = a.gyro_bias;
     s.accel_bias = a.accel_bias;
     s.gamma = a.drag_exponent;
+    if a.mismatch {
+        s.mismatch = Mismatch::test_vehicle();
+    }
     let flight = simulate(&s);
     let opts = LogOptions {
         ground_s: a.ground_s,
@@ -143,6 +150,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "accel_bias_m_s2": a.accel_bias,
         "seed": a.seed,
         "mavlink": a.mavlink,
+        "mismatch": a.mismatch.then_some(s.mismatch),
     });
     std::fs::write(&sidecar, serde_json::to_string_pretty(&truth)? + "\n")
         .with_context(|| format!("writing {}", sidecar.display()))?;

@@ -31,7 +31,7 @@ pub enum Work {
 #[derive(Debug, Clone)]
 pub enum EstimatorEvent {
     /// A re-solve, and when the sample that triggered it arrived.
-    Output(Output, Instant),
+    Output(Box<Output>, Instant),
     /// A status text to publish.
     Text(Severity, String),
 }
@@ -105,7 +105,7 @@ pub fn run(
                 }
                 let n = laws.as_ref().map_or(2, |l| l.len());
                 if let Some(out) = p.push(s.sensor_s, &s.axes[..n]) {
-                    let _ = events.send(EstimatorEvent::Output(out, arrived));
+                    let _ = events.send(EstimatorEvent::Output(Box::new(out), arrived));
                 }
             }
             Work::Disarmed => {

@@ -248,7 +248,7 @@ async fn on_estimator(conn: &Conn, outputs: &[Conn], state: &mut State, ev: Esti
                 state.status.alert_delay_ms_max = state.status.alert_delay_ms_max.max(ms);
             }
             if out.mass.is_some() || out.ratio.iter().any(|r| r.is_some()) {
-                state.latest = Some(out);
+                state.latest = Some(*out);
             }
         }
         EstimatorEvent::Text(sev, text) => {

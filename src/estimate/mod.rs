@@ -5,11 +5,16 @@
 //! Each is pure: an [`AxisView`](crate::sample::AxisView) and a sample time
 //! in, a [`RatioEstimate`] or a typed [`EstimateError`](crate::error::EstimateError) out.
 
+pub mod axis_track;
+pub mod blocks;
+pub mod change;
 pub mod ekf;
 pub mod fuse;
 pub mod iv;
 pub mod ls;
 pub mod regression;
+pub mod segment_solve;
+pub mod segments;
 
 use crate::sample::AxisView;
 use nalgebra::Matrix3;
@@ -30,16 +35,20 @@ pub enum Method {
     IvLiteral,
     /// The project's bias-robust IV: constant term, refined prefilter.
     Ivb,
+    /// The bias-robust IV from block sufficient statistics, as the segment
+    /// estimator runs it over a flight (refreshes, block variances).
+    Ivs,
 }
 
 impl Method {
     /// Every method, in table order.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::Ls,
         Method::Ekf,
         Method::Iv,
         Method::IvLiteral,
         Method::Ivb,
+        Method::Ivs,
     ];
 
     /// The name used in JSON and tables.
@@ -50,6 +59,7 @@ impl Method {
             Method::Iv => "iv",
             Method::IvLiteral => "iv_literal",
             Method::Ivb => "ivb",
+            Method::Ivs => "ivs",
         }
     }
 }
@@ -104,6 +114,7 @@ pub fn estimate_all(
             Method::Iv => iv_paper,
             Method::IvLiteral => iv::estimate(view, ts, &iv::IvOptions::literal()).ok(),
             Method::Ivb => iv::estimate(view, ts, &iv::IvOptions::bias_robust()).ok(),
+            Method::Ivs => segments::estimate_view(view, ts).ok(),
             Method::Ekf => iv_paper.map(|start| {
                 let f = ekf::run(view.gyro, view.accel, ekf::EkfConfig::paper(ts), start.a);
                 RatioEstimate {

@@ -13,8 +13,10 @@
 //! (attitude from the integrated gyro, slowly corrected; velocity damping
 //! from the accelerometer; cascaded P loops), then integrate. Options
 //! beyond the paper: the pitch axis as an independent second axis, a
-//! payload step, IMU biases, another sample rate, and the drag law
-//! `lambda = lambda1 (m / m_nominal)^gamma`.
+//! payload step, IMU biases, another sample rate, the drag law
+//! `lambda = lambda1 (m / m_nominal)^gamma`, and [`Mismatch`]: physics the
+//! estimator's model leaves out, to test its claims where the model is
+//! not exact.
 
 pub mod noise;
 pub mod reference;
@@ -33,6 +35,59 @@ pub struct PayloadStep {
     pub at_s: f64,
     /// Mass change, kg.
     pub kg: f64,
+}
+
+/// Physics beyond the estimator's model (all off by default).
+///
+/// With them the plant is, per axis (`v` ground-relative, `w` the wind):
+///
+/// ```text
+/// F    = lambda(m) (T / m g)^k (v - w) + c |v - w| (v - w)    (drag, N)
+/// v'   = g sin(phi) - F / m + w_v,       accel = F / m
+/// T / m g = (1 + z'' / g) / cos(phi)                         (thrust)
+/// ```
+///
+/// `k` makes rotor drag grow with rotor speed within a flight (blade
+/// flapping drag ~ rotor speed ~ sqrt(thrust): `k = 0.5`), the second term
+/// is quadratic body drag, `w` a first-order gust process and `z''` a
+/// first-order vertical acceleration process (altitude not held).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Mismatch {
+    /// Exponent `k` of rotor drag on thrust within a flight.
+    pub thrust_drag_exponent: f64,
+    /// Quadratic body drag `c`, N s^2/m^2.
+    pub body_drag: f64,
+    /// Standard deviation of the wind gusts, m/s.
+    pub gust_sd: f64,
+    /// Their correlation time, s.
+    pub gust_tau_s: f64,
+    /// Standard deviation of the vertical acceleration, m/s^2.
+    pub climb_sd: f64,
+    /// Its correlation time, s.
+    pub climb_tau_s: f64,
+}
+
+impl Mismatch {
+    /// The mismatch test vehicle of docs/results.md: rotor drag on
+    /// sqrt(thrust), body drag of 0.05 N s^2/m^2 (a quarter of the rotor
+    /// drag at 1.8 m/s), 0.1 m/s gusts over 2 s, 0.5 m/s^2 of climb and
+    /// sink over 3 s. (With 0.3 m/s gusts the ratio's sd on a 90 s flight
+    /// is 30 %: the estimate says so, but it is of no use.)
+    pub fn test_vehicle() -> Self {
+        Self {
+            thrust_drag_exponent: 0.5,
+            body_drag: 0.05,
+            gust_sd: 0.1,
+            gust_tau_s: 2.0,
+            climb_sd: 0.5,
+            climb_tau_s: 3.0,
+        }
+    }
+
+    /// True when any effect is on.
+    pub fn any(&self) -> bool {
+        *self != Self::default()
+    }
 }
 
 /// Everything that defines a simulated flight.
@@ -66,6 +121,8 @@ pub struct Scenario {
     pub w_v_sd: f64,
     /// Pilot reference.
     pub reference: ReferenceShape,
+    /// Physics beyond the estimator's model.
+    pub mismatch: Mismatch,
     /// Noise filter warm-up, samples.
     pub noise_burn_in: usize,
     /// Seed.
@@ -90,6 +147,7 @@ impl Scenario {
             noise_sd: 0.1,
             w_v_sd: 0.02,
             reference: ReferenceShape::default(),
+            mismatch: Mismatch::default(),
             noise_burn_in: 2000,
             seed,
         }
@@ -154,8 +212,12 @@ const NOMINAL_RATIO: f64 = 0.36 / 0.455;
 pub fn simulate(s: &Scenario) -> Flight {
     let true_mass: Vec<f64> = (0..s.n).map(|k| s.mass_at(k as f64 * s.ts)).collect();
     let true_ratio: Vec<f64> = true_mass.iter().map(|m| s.ratio_for(*m)).collect();
-    let (roll, roll_angle) = simulate_axis(s, &true_ratio, 0);
-    let (pitch, pitch_angle) = match s.pitch.then(|| simulate_axis(s, &true_ratio, 1)) {
+    let climb = climb_acceleration(s);
+    let (roll, roll_angle) = simulate_axis(s, &true_ratio, &true_mass, &climb, 0);
+    let (pitch, pitch_angle) = match s
+        .pitch
+        .then(|| simulate_axis(s, &true_ratio, &true_mass, &climb, 1))
+    {
         Some((p, a)) => (Some(p), Some(a)),
         None => (None, None),
     };
@@ -170,8 +232,38 @@ pub fn simulate(s: &Scenario) -> Flight {
     }
 }
 
+/// A first-order Gauss-Markov process per sample (zero when `sd` is 0).
+fn gauss_markov(rng: &mut ChaCha8Rng, n: usize, ts: f64, sd: f64, tau_s: f64) -> Vec<f64> {
+    if !(sd > 0.0 && tau_s > 0.0) {
+        return vec![0.0; n];
+    }
+    let phi = (-ts / tau_s).exp();
+    let drive = Normal::new(0.0, sd * (1.0 - phi * phi).sqrt()).expect("finite sd");
+    let mut x = Normal::new(0.0, sd).expect("finite sd").sample(rng);
+    (0..n)
+        .map(|_| {
+            x = phi * x + drive.sample(rng);
+            x
+        })
+        .collect()
+}
+
+/// The vertical acceleration, shared by both axes (stream 7).
+fn climb_acceleration(s: &Scenario) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
+    rng.set_stream(7);
+    let m = &s.mismatch;
+    gauss_markov(&mut rng, s.n, s.ts, m.climb_sd, m.climb_tau_s)
+}
+
 /// One axis with its own random stream; also its true angle.
-fn simulate_axis(s: &Scenario, ratio: &[f64], stream: u64) -> (AxisSeries, Vec<f64>) {
+fn simulate_axis(
+    s: &Scenario,
+    ratio: &[f64],
+    mass: &[f64],
+    climb: &[f64],
+    stream: u64,
+) -> (AxisSeries, Vec<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
     rng.set_stream(stream);
     let n = s.n;
@@ -192,6 +284,11 @@ fn simulate_axis(s: &Scenario, ratio: &[f64], stream: u64) -> (AxisSeries, Vec<f
     );
     let w_dist =
         Normal::new(0.0, s.w_v_sd.max(0.0)).unwrap_or_else(|_| Normal::new(0.0, 0.0).unwrap());
+    let mm = s.mismatch;
+    // the gusts after the noise draws, so that a flight without them is the paper's
+    let mut gust_rng = ChaCha8Rng::seed_from_u64(s.seed);
+    gust_rng.set_stream(10 + stream);
+    let gust = gauss_markov(&mut gust_rng, n, s.ts, mm.gust_sd, mm.gust_tau_s);
 
     let mut x = [0.0f64; 4]; // v, phi, p, tau
     let mut phi_hat = 0.0;
@@ -199,11 +296,21 @@ fn simulate_axis(s: &Scenario, ratio: &[f64], stream: u64) -> (AxisSeries, Vec<f
     let mut gyro = Vec::with_capacity(n);
     let mut accel = Vec::with_capacity(n);
     let mut angle = Vec::with_capacity(n);
-    for k in 0..n {
+    // specific force of the drag, m/s^2 (the paper's a v without mismatch)
+    let drag = |k: usize, v: f64, phi: f64| -> f64 {
         let a = ratio[k];
+        if !mm.any() {
+            return a * v;
+        }
+        let thrust = (1.0 + climb[k] / G) / phi.cos().max(0.1);
+        let rel = v - gust[k];
+        a * thrust.max(0.05).powf(mm.thrust_drag_exponent) * rel
+            + mm.body_drag / mass[k] * rel.abs() * rel
+    };
+    for k in 0..n {
         // measure
         let g_meas = x[2] + n_gyro[k] + s.gyro_bias;
-        let a_meas = a * x[0] + n_acc[k] + s.accel_bias;
+        let a_meas = drag(k, x[0], x[1]) + n_acc[k] + s.accel_bias;
         gyro.push(g_meas);
         accel.push(a_meas);
         angle.push(x[1]);
@@ -218,7 +325,7 @@ fn simulate_axis(s: &Scenario, ratio: &[f64], stream: u64) -> (AxisSeries, Vec<f
         for _ in 0..s.substeps.max(1) {
             x = rk4(x, h, |y| {
                 [
-                    G * y[1].sin() - a * y[0] + w,
+                    G * y[1].sin() - drag(k, y[0], y[1]) + w,
                     y[2],
                     y[3],
                     (u_r - y[3]) / MOTOR_TAU_S,

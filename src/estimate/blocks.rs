@@ -1,0 +1,452 @@
+//! Sufficient statistics of the closed-loop IV, block by block.
+//!
+//! The IV of [`super::iv`] is a pass over a whole window. Its normal
+//! equations, though, are sums over time of products of a dozen filtered
+//! columns: the instruments `Z` (the regressors of the noise-free `p0`,
+//! `y0`, two extra lags, the constant and the two initial-condition
+//! columns), the regressors `X` and the target `y`. This module computes
+//! those columns sample by sample, exactly as the batch IV does over a
+//! window that starts where the pass starts, and keeps the Gram matrix of
+//! the twelve columns per block of samples. The IV, LS and their
+//! covariances over any run of blocks are then small solves on summed
+//! blocks ([`super::segment_solve`]), never a pass over the data.
+//!
+//! Column layout (indices into [`BlockSums`]):
+//!
+//! ```text
+//! Z: 0 y0(t-1)  1 y0(t-1)-y0(t-2)  2 u0(t)  3 y0(t-1)-2y0(t-2)+y0(t-3)  4 u0(t)-u0(t-1)
+//!    5 constant  6 initial condition 0  7 initial condition 1
+//! X: 8 y(t-1)   9 y(t-1)-y(t-2)   10 u(t)   and 5, 6, 7 (their own instruments)
+//! y: 11 y(t)
+//! ```
+//!
+//! all filtered by `L = 1 / A_r` (the structured prefilter with `D = 1`,
+//! roots clipped, [`super::iv::clipped_denominator`]) from zero state at the
+//! pass start, the first `T0 + 4` samples dropped, as the batch IV.
+//!
+//! What depends on the estimate is frozen per pass: the reference model
+//! that makes `p0`, `y0` ([`InstrumentModel`], refitted from
+//! [`ReferenceGram`] as the segment grows and then used for the samples
+//! that follow; an instrument from an older model is still an instrument,
+//! only a slightly less efficient one) and the prefilter (fixed per
+//! segment; with the clip at a 0.5 s time constant it depends on `a` only
+//! for `a > 2 /s`).
+
+use crate::error::{EstimateError, Result};
+use crate::signal::obf::poles_from_time_constants;
+use nalgebra::{DMatrix, DVector};
+
+/// Number of filtered columns.
+pub const COLS: usize = 12;
+/// Packed upper-triangular size of their Gram matrix.
+pub const PACKED: usize = COLS * (COLS + 1) / 2;
+/// Instrument columns of the bias-robust IV.
+pub const Z_IDX: [usize; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
+/// Regressor columns of the bias-robust IV (psi first, then constant, ICs).
+pub const X_IDX: [usize; 6] = [8, 9, 10, 5, 6, 7];
+/// The target column.
+pub const Y_IDX: usize = 11;
+/// The constant column.
+pub const CONST_IDX: usize = 5;
+/// The two initial-condition columns.
+pub const IC_IDX: [usize; 2] = [6, 7];
+/// Rows skipped after the first column row: the filter's start.
+const DROP: usize = 4;
+/// First sample index the columns start at (three lags).
+const T0: usize = 3;
+
+/// Packed index of `(i, j)`, `i <= j`.
+const fn packed(i: usize, j: usize) -> usize {
+    i * COLS - i * (i + 1) / 2 + j
+}
+
+/// The Gram matrix of the twelve filtered columns over one block (or a
+/// sum of blocks), and the rows in it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BlockSums {
+    gram: [f64; PACKED],
+    /// Rows accumulated.
+    pub rows: u32,
+}
+
+impl Default for BlockSums {
+    fn default() -> Self {
+        Self {
+            gram: [0.0; PACKED],
+            rows: 0,
+        }
+    }
+}
+
+impl BlockSums {
+    /// `sum_t c_i(t) c_j(t)`.
+    #[inline]
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        let (i, j) = if i <= j { (i, j) } else { (j, i) };
+        self.gram[packed(i, j)]
+    }
+
+    /// Adds one row of columns.
+    #[inline]
+    pub fn add_row(&mut self, c: &[f64; COLS]) {
+        let mut k = 0;
+        for i in 0..COLS {
+            let ci = c[i];
+            for cj in &c[i..] {
+                self.gram[k] += ci * cj;
+                k += 1;
+            }
+        }
+        self.rows += 1;
+    }
+
+    /// Adds another block's sums.
+    pub fn add(&mut self, other: &BlockSums) {
+        for (a, b) in self.gram.iter_mut().zip(&other.gram) {
+            *a += b;
+        }
+        self.rows += other.rows;
+    }
+
+    /// The sum of a run of blocks.
+    pub fn total<'a>(blocks: impl IntoIterator<Item = &'a BlockSums>) -> BlockSums {
+        let mut s = BlockSums::default();
+        for b in blocks {
+            s.add(b);
+        }
+        s
+    }
+
+    /// The sub-matrix `sum_t c_rows(t) c_cols(t)'`.
+    pub fn matrix(&self, rows: &[usize], cols: &[usize]) -> DMatrix<f64> {
+        DMatrix::from_fn(rows.len(), cols.len(), |i, j| self.get(rows[i], cols[j]))
+    }
+
+    /// The vector `sum_t c_rows(t) c_col(t)`.
+    pub fn vector(&self, rows: &[usize], col: usize) -> DVector<f64> {
+        DVector::from_fn(rows.len(), |i, _| self.get(rows[i], col))
+    }
+}
+
+/// The orthonormal basis filters of [`crate::signal::obf`], one sample at
+/// a time (the same arithmetic as [`crate::signal::obf::basis_signals`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BasisBank {
+    poles: Vec<f64>,
+    /// Per pole: the previous section output and the previous chain input.
+    state: Vec<(f64, f64)>,
+}
+
+impl BasisBank {
+    /// The bank for the time constants `taus_s` at sample time `ts`.
+    pub fn new(taus_s: &[f64], ts: f64) -> Result<Self> {
+        let poles = poles_from_time_constants(taus_s, ts)?;
+        let state = vec![(0.0, 0.0); poles.len()];
+        Ok(Self { poles, state })
+    }
+
+    /// Number of basis signals.
+    pub fn len(&self) -> usize {
+        self.poles.len()
+    }
+
+    /// True without poles.
+    pub fn is_empty(&self) -> bool {
+        self.poles.is_empty()
+    }
+
+    /// Feeds one reference sample; writes the basis signals into `out`.
+    #[inline]
+    pub fn step(&mut self, x: f64, out: &mut [f64]) {
+        let mut chain = x;
+        for ((p, st), o) in self.poles.iter().zip(&mut self.state).zip(out.iter_mut()) {
+            let cur = p * st.0 + st.1;
+            st.0 = cur;
+            st.1 = chain;
+            *o = (1.0 - p * p).sqrt() * cur;
+            chain = (1.0 - p * p) * cur - p * chain;
+        }
+    }
+}
+
+/// Coefficients of the reference models `delta -> gyro` and `delta ->
+/// accel` on the basis signals plus a constant (the last coefficient).
+#[derive(Debug, Clone, PartialEq)]
+pub struct InstrumentModel {
+    /// Gyro model.
+    pub gyro: Vec<f64>,
+    /// Accelerometer model.
+    pub accel: Vec<f64>,
+}
+
+impl InstrumentModel {
+    #[inline]
+    fn outputs(&self, phi: &[f64]) -> (f64, f64) {
+        let k = phi.len();
+        let mut p = self.gyro[k];
+        let mut y = self.accel[k];
+        for ((g, a), f) in self.gyro.iter().zip(&self.accel).zip(phi) {
+            p += g * f;
+            y += a * f;
+        }
+        (p, y)
+    }
+}
+
+/// The least-squares sums of the reference models: the Gram matrix of the
+/// basis signals and a constant, and their products with gyro and accel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceGram {
+    k: usize,
+    /// Packed upper triangle of `[phi, 1] [phi, 1]'`.
+    gram: Vec<f64>,
+    with_gyro: Vec<f64>,
+    with_accel: Vec<f64>,
+    /// Samples accumulated.
+    pub samples: usize,
+}
+
+impl ReferenceGram {
+    /// Empty sums for `basis` basis signals.
+    pub fn new(basis: usize) -> Self {
+        let k = basis + 1;
+        Self {
+            k,
+            gram: vec![0.0; k * (k + 1) / 2],
+            with_gyro: vec![0.0; k],
+            with_accel: vec![0.0; k],
+            samples: 0,
+        }
+    }
+
+    /// Adds one sample (`phi` without the constant).
+    #[inline]
+    pub fn add(&mut self, phi: &[f64], gyro: f64, accel: f64) {
+        let k = self.k;
+        let v = |i: usize| if i + 1 == k { 1.0 } else { phi[i] };
+        let mut idx = 0;
+        for i in 0..k {
+            let vi = v(i);
+            self.with_gyro[i] += vi * gyro;
+            self.with_accel[i] += vi * accel;
+            for j in i..k {
+                self.gram[idx] += vi * v(j);
+                idx += 1;
+            }
+        }
+        self.samples += 1;
+    }
+
+    /// The least-squares models (equilibrated Cholesky, as
+    /// [`crate::signal::solve::least_squares_many`]).
+    pub fn fit(&self) -> Result<InstrumentModel> {
+        let k = self.k;
+        let mut g = DMatrix::zeros(k, k);
+        let mut idx = 0;
+        for i in 0..k {
+            for j in i..k {
+                g[(i, j)] = self.gram[idx];
+                g[(j, i)] = self.gram[idx];
+                idx += 1;
+            }
+        }
+        let s: Vec<f64> = (0..k).map(|i| g[(i, i)].sqrt()).collect();
+        if s.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(EstimateError::NoExcitation(
+                "the reference does not move".into(),
+            ));
+        }
+        let ge = DMatrix::from_fn(k, k, |i, j| g[(i, j)] / (s[i] * s[j]));
+        let chol = ge.cholesky().ok_or(EstimateError::NoExcitation(
+            "the reference does not move".into(),
+        ))?;
+        let solve = |rhs: &[f64]| -> Vec<f64> {
+            let r = DVector::from_fn(k, |i, _| rhs[i] / s[i]);
+            let c = chol.solve(&r);
+            (0..k).map(|i| c[i] / s[i]).collect()
+        };
+        let m = InstrumentModel {
+            gyro: solve(&self.with_gyro),
+            accel: solve(&self.with_accel),
+        };
+        if m.gyro.iter().chain(&m.accel).all(|v| v.is_finite()) {
+            Ok(m)
+        } else {
+            Err(EstimateError::Singular("reference model"))
+        }
+    }
+}
+
+/// One second-order all-pole filter state `y = x - a1 y1 - a2 y2`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Pole2 {
+    y1: f64,
+    y2: f64,
+}
+
+/// The sample-by-sample column builder of one pass: from its first sample
+/// it computes the twelve filtered columns exactly as the batch IV over a
+/// window starting there, and adds each row to the block the caller gives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pass {
+    model: InstrumentModel,
+    /// `A_r = 1 + a1 q^-1 + a2 q^-2`.
+    a1: f64,
+    a2: f64,
+    /// Samples seen since the pass start.
+    k: usize,
+    /// Lags: measured y, gyro, u; noise-free y0, p0, u0 (index 0 = t-1).
+    y: [f64; 3],
+    g: [f64; 2],
+    u1: f64,
+    y0: [f64; 3],
+    p0: [f64; 2],
+    u01: f64,
+    filters: [Pole2; COLS],
+}
+
+impl Pass {
+    /// A pass with the reference model `model` and the prefilter
+    /// denominator `a_r` (`[1, a1, a2]`).
+    pub fn new(model: InstrumentModel, a_r: &[f64]) -> Result<Self> {
+        if a_r.len() != 3 || a_r[0] != 1.0 || !a_r.iter().all(|v| v.is_finite()) {
+            return Err(EstimateError::InvalidArgument(format!(
+                "prefilter denominator {a_r:?}"
+            )));
+        }
+        Ok(Self {
+            model,
+            a1: a_r[1],
+            a2: a_r[2],
+            k: 0,
+            y: [0.0; 3],
+            g: [0.0; 2],
+            u1: 0.0,
+            y0: [0.0; 3],
+            p0: [0.0; 2],
+            u01: 0.0,
+            filters: [Pole2::default(); COLS],
+        })
+    }
+
+    /// The reference model in use.
+    pub fn model(&self) -> &InstrumentModel {
+        &self.model
+    }
+
+    /// Uses `model` for the samples from now on.
+    pub fn set_model(&mut self, model: InstrumentModel) {
+        self.model = model;
+    }
+
+    /// One sample: gyro, accel (paper sign) and the basis signals of the
+    /// reference at this sample; the row, once past the filter start, goes
+    /// into `block`.
+    #[inline]
+    pub fn push(&mut self, gyro: f64, accel: f64, phi: &[f64], block: &mut BlockSums) {
+        let (p0, y0) = self.model.outputs(phi);
+        let k = self.k;
+        let u = if k >= 2 {
+            gyro + 2.0 * self.g[0] + self.g[1]
+        } else {
+            0.0
+        };
+        let u0 = if k >= 2 {
+            p0 + 2.0 * self.p0[0] + self.p0[1]
+        } else {
+            0.0
+        };
+        if k >= T0 {
+            let r = k - T0;
+            let (y, z) = (&self.y, &self.y0);
+            let raw = [
+                z[0],
+                z[0] - z[1],
+                u0,
+                z[0] - 2.0 * z[1] + z[2],
+                u0 - self.u01,
+                1.0,
+                if r == 0 { 1.0 } else { 0.0 },
+                if r == 1 { 1.0 } else { 0.0 },
+                y[0],
+                y[0] - y[1],
+                u,
+                accel,
+            ];
+            let mut row = [0.0; COLS];
+            for ((f, x), out) in self.filters.iter_mut().zip(raw).zip(row.iter_mut()) {
+                let v = x - self.a1 * f.y1 - self.a2 * f.y2;
+                f.y2 = f.y1;
+                f.y1 = v;
+                *out = v;
+            }
+            if r >= DROP {
+                block.add_row(&row);
+            }
+        }
+        self.y = [accel, self.y[0], self.y[1]];
+        self.g = [gyro, self.g[0]];
+        self.u1 = u;
+        self.y0 = [y0, self.y0[0], self.y0[1]];
+        self.p0 = [p0, self.p0[0]];
+        self.u01 = u0;
+        self.k += 1;
+    }
+}
+
+/// Energy of an initial-condition column over its whole life: a column
+/// whose sum of squares in a run is below `1e-8` of it carries nothing
+/// there and is left out of that run's solve.
+pub fn initial_condition_energy(a_r: &[f64]) -> f64 {
+    let (a1, a2) = (a_r[1], a_r[2]);
+    let (mut y1, mut y2, mut e) = (0.0f64, 0.0f64, 0.0f64);
+    for r in 0..200_000 {
+        let x = if r == 0 { 1.0 } else { 0.0 };
+        let v = x - a1 * y1 - a2 * y2;
+        y2 = y1;
+        y1 = v;
+        if r >= DROP {
+            e += v * v;
+        }
+    }
+    e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::signal::obf::basis_signals;
+
+    #[test]
+    fn packed_index_is_dense_and_symmetric() {
+        let mut seen = [false; PACKED];
+        for i in 0..COLS {
+            for j in i..COLS {
+                assert!(!seen[packed(i, j)]);
+                seen[packed(i, j)] = true;
+            }
+        }
+        assert!(seen.iter().all(|s| *s));
+        let mut b = BlockSums::default();
+        let row: [f64; COLS] = std::array::from_fn(|i| i as f64 + 1.0);
+        b.add_row(&row);
+        assert_eq!(b.get(3, 7), 4.0 * 8.0);
+        assert_eq!(b.get(7, 3), 4.0 * 8.0);
+    }
+
+    #[test]
+    fn basis_bank_matches_the_batch_basis() {
+        let x: Vec<f64> = (0..500).map(|k| (k as f64 * 0.05).sin()).collect();
+        let taus = [2.0, 0.5, 0.1];
+        let poles = poles_from_time_constants(&taus, 0.005).unwrap();
+        let batch = basis_signals(&x, &poles);
+        let mut bank = BasisBank::new(&taus, 0.005).unwrap();
+        let mut out = [0.0; 3];
+        for (t, v) in x.iter().enumerate() {
+            bank.step(*v, &mut out);
+            for i in 0..3 {
+                assert!((out[i] - batch[i][t]).abs() < 1e-12);
+            }
+        }
+    }
+}

@@ -1,0 +1,335 @@
+//! The change scan: did the ratio change inside the current segment, and
+//! when?
+//!
+//! Pure and scalar: per axis, the influence `h_b` of each block on the
+//! segment's ratio and its share `i_b` of the information
+//! ([`super::segment_solve`]). Splitting the segment before block `j`, the
+//! two parts' ratios are, to first order, `a + H / I` with `H`, `I` the
+//! sums of `h`, `i` over each part (`H_before = -H_after`). Per candidate
+//! `j` and axis the relative change is
+//!
+//! ```text
+//! r_j = (H_a / I_a - H_b / I_b) / a,     V_j = (v / I_a + v / I_b) / a^2
+//! ```
+//!
+//! with `v` the segment's model-based variance of `a`: the white-noise IV
+//! variance scaled by the noise scale `kappa` that a change-free stretch
+//! of the flight measured (the larger of its block sandwich and its
+//! empirical variance, so that model mismatch seen there counts here).
+//! Neither the segment's own sandwich nor the parts' own scatter is used:
+//! a change inside the segment inflates the first fourfold (measured on a
+//! +127 g pick-up), and the second has a handful of degrees of freedom in
+//! a part of five blocks. Axes are fused by inverse variance and the
+//! statistic is `T_j = r_j^2 / V_j`: a two-segment GLR with known variance,
+//! scanned over the candidate change times of the last `window` blocks,
+//! every block.
+//!
+//! The scan tests many change times every second, and a segment is tested
+//! again every second: multiple testing. The threshold pays for it: it is
+//! set for a false-alarm *rate per flight hour* with the tail of the scan's
+//! maximum, `rate(b) = (3600 / block_s) C(W) b phi(b)` (`b = sqrt(T)`,
+//! `phi` the normal density, `W` the candidate times per scan), whose
+//! constant `C(W) = 0.19 ln W` was fitted, with a third of margin, to
+//! [`null_alarm_rate`], the exact scan run on unchanged Gaussian blocks:
+//! `C` measured 0.23 at `W = 5`, 0.44 to 0.60 at `W = 25` (`T` = 16 to 26,
+//! 2000 h, 20 to 1694 alarms) and 0.61 to 0.71 at `W = 95`
+//! (docs/results.md gives the runs).
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// One axis of the current segment, as the scan sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct AxisBlocks<'a> {
+    /// The segment's ratio, 1/s.
+    pub a: f64,
+    /// Influence of each block, 1/s.
+    pub influence: &'a [f64],
+    /// Information share of each block.
+    pub information: &'a [f64],
+    /// The segment's model-based variance of `a`, 1/s^2.
+    pub var_floor: f64,
+}
+
+/// Which change times are scanned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScanConfig {
+    /// Candidate change times: within this many blocks of the end.
+    pub window_blocks: usize,
+    /// Blocks after a candidate, at least.
+    pub min_after: usize,
+    /// Blocks before a candidate, at least.
+    pub min_before: usize,
+}
+
+/// One axis's two parts at a candidate: ratio offsets from the segment's
+/// ratio and their variances (the first-order estimates of the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Parts {
+    /// `a_before - a`, 1/s.
+    pub before: f64,
+    /// Its variance.
+    pub var_before: f64,
+    /// `a_after - a`, 1/s.
+    pub after: f64,
+    /// Its variance.
+    pub var_after: f64,
+}
+
+/// The most likely change in the segment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidate {
+    /// Index of the first block after the change.
+    pub block: usize,
+    /// The statistic `T` (chi-square scale).
+    pub stat: f64,
+    /// Relative change of the ratio, fused over axes.
+    pub rel_change: f64,
+    /// Its standard deviation.
+    pub rel_sd: f64,
+    /// Per axis (as given), the two parts.
+    pub parts: Vec<Option<Parts>>,
+}
+
+/// Prefix sums of the influences and information shares of one axis.
+struct Prefix {
+    h: Vec<f64>,
+    i: Vec<f64>,
+}
+
+impl Prefix {
+    fn new(h: &[f64], i: &[f64]) -> Self {
+        let mut p = Prefix {
+            h: Vec::with_capacity(h.len() + 1),
+            i: Vec::with_capacity(h.len() + 1),
+        };
+        let (mut a, mut b) = (0.0, 0.0);
+        p.h.push(0.0);
+        p.i.push(0.0);
+        for (x, w) in h.iter().zip(i) {
+            a += x;
+            b += w;
+            p.h.push(a);
+            p.i.push(b);
+        }
+        p
+    }
+
+    /// The offset of one part `lo..hi` from the segment's ratio and its
+    /// variance `v / I`.
+    fn part(&self, lo: usize, hi: usize, v: f64) -> Option<(f64, f64)> {
+        let i = self.i[hi] - self.i[lo];
+        if i.is_nan() || i <= 1e-9 {
+            return None;
+        }
+        Some(((self.h[hi] - self.h[lo]) / i, v / i))
+    }
+}
+
+/// The candidate with the largest statistic (None: no candidate time).
+pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
+    let nb = axes.first()?.influence.len();
+    if axes
+        .iter()
+        .any(|a| a.influence.len() != nb || a.information.len() != nb)
+    {
+        return None;
+    }
+    let lo = cfg.min_before.max(nb.saturating_sub(cfg.window_blocks));
+    let hi = nb.checked_sub(cfg.min_after)?;
+    if lo > hi {
+        return None;
+    }
+    let prefixes: Vec<Prefix> = axes
+        .iter()
+        .map(|a| Prefix::new(a.influence, a.information))
+        .collect();
+    let mut best: Option<(usize, f64, f64, f64)> = None;
+    for j in lo..=hi {
+        let (mut w, mut wr) = (0.0, 0.0);
+        for (ax, p) in axes.iter().zip(&prefixes) {
+            let (Some(before), Some(after)) =
+                (p.part(0, j, ax.var_floor), p.part(j, nb, ax.var_floor))
+            else {
+                continue;
+            };
+            let r = (after.0 - before.0) / ax.a;
+            let v = (after.1 + before.1) / (ax.a * ax.a);
+            if v.is_finite() && v > 0.0 && r.is_finite() {
+                w += 1.0 / v;
+                wr += r / v;
+            }
+        }
+        if w <= 0.0 {
+            continue;
+        }
+        let r = wr / w;
+        let stat = r * r * w;
+        if best.is_none_or(|b| stat > b.1) {
+            best = Some((j, stat, r, (1.0 / w).sqrt()));
+        }
+    }
+    let (j, stat, rel_change, rel_sd) = best?;
+    let parts = axes
+        .iter()
+        .zip(&prefixes)
+        .map(|(ax, p)| {
+            let b = p.part(0, j, ax.var_floor)?;
+            let a = p.part(j, nb, ax.var_floor)?;
+            Some(Parts {
+                before: b.0,
+                var_before: b.1,
+                after: a.0,
+                var_after: a.1,
+            })
+        })
+        .collect();
+    Some(Candidate {
+        block: j,
+        stat,
+        rel_change,
+        rel_sd,
+        parts,
+    })
+}
+
+/// The fitted constant of the tail, `C(W) = TAIL_C ln W`.
+const TAIL_C: f64 = 0.19;
+
+/// Expected false alarms per hour of the scan at statistic threshold
+/// `stat` (module docs).
+pub fn alarm_rate_per_hour(stat: f64, cfg: &ScanConfig, block_s: f64) -> f64 {
+    let b = stat.max(0.0).sqrt();
+    let phi = (-0.5 * b * b).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    let w = (cfg.window_blocks.saturating_sub(cfg.min_after) as f64).max(2.0);
+    (3600.0 / block_s) * TAIL_C * w.ln() * b * phi
+}
+
+/// The statistic threshold for `per_hour` false alarms per flight hour.
+pub fn threshold_for_rate(per_hour: f64, cfg: &ScanConfig, block_s: f64) -> f64 {
+    let (mut lo, mut hi) = (1.0f64, 400.0f64);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if alarm_rate_per_hour(mid, cfg, block_s) > per_hour {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
+/// False alarms per hour of the exact scan on an unchanged vehicle:
+/// Gaussian blocks of equal information, a segment that grows to
+/// `max_blocks` and restarts at the change time on every alarm, as the
+/// tracker does. Deterministic per seed.
+pub fn null_alarm_rate(
+    stat: f64,
+    cfg: &ScanConfig,
+    block_s: f64,
+    min_blocks: usize,
+    max_blocks: usize,
+    hours: f64,
+    seed: u64,
+) -> f64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let steps = (hours * 3600.0 / block_s).round() as usize;
+    let mut x: Vec<f64> = Vec::with_capacity(max_blocks + 1);
+    let (mut h, mut i) = (Vec::new(), Vec::new());
+    let mut alarms = 0usize;
+    for _ in 0..steps {
+        x.push(StandardNormal.sample(&mut rng));
+        if x.len() > max_blocks {
+            x.remove(0);
+        }
+        let n = x.len();
+        if n < min_blocks {
+            continue;
+        }
+        let mean = x.iter().sum::<f64>() / n as f64;
+        h.clear();
+        i.clear();
+        h.extend(x.iter().map(|v| (v - mean) / n as f64));
+        i.extend(std::iter::repeat_n(1.0 / n as f64, n));
+        let axis = AxisBlocks {
+            a: 1.0,
+            influence: &h,
+            information: &i,
+            var_floor: 1.0 / n as f64,
+        };
+        if let Some(c) = scan(&[axis], cfg)
+            && c.stat > stat
+        {
+            alarms += 1;
+            x.drain(..c.block);
+        }
+    }
+    alarms as f64 / hours
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg() -> ScanConfig {
+        ScanConfig {
+            window_blocks: 30,
+            min_after: 3,
+            min_before: 5,
+        }
+    }
+
+    /// GIVEN blocks whose ratio steps at block 40 WHEN scanned THEN the
+    /// change is found there, with the right size.
+    #[test]
+    fn a_step_is_located_and_sized() {
+        let n = 50;
+        let x: Vec<f64> = (0..n)
+            .map(|k| if k < 40 { 1.0 } else { 1.2 } + 0.01 * ((k * 7919 % 13) as f64 - 6.0) / 6.0)
+            .collect();
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let h: Vec<f64> = x.iter().map(|v| (v - mean) / n as f64).collect();
+        let i = vec![1.0 / n as f64; n];
+        let axis = AxisBlocks {
+            a: mean,
+            influence: &h,
+            information: &i,
+            var_floor: 1e-4 / n as f64,
+        };
+        let c = scan(&[axis], &cfg()).unwrap();
+        assert_eq!(c.block, 40);
+        assert!((c.rel_change * mean - 0.2).abs() < 0.01, "{c:?}");
+        assert!(c.stat > 100.0);
+    }
+
+    /// GIVEN unchanged Gaussian blocks WHEN scanned for 300 h at the
+    /// threshold of 0.2 alarms per hour THEN the rate is at most that (the
+    /// fit errs on the safe side) and not far below it.
+    #[test]
+    fn threshold_keeps_its_false_alarm_rate() {
+        let c = ScanConfig {
+            window_blocks: 30,
+            min_after: 5,
+            min_before: 10,
+        };
+        let t = threshold_for_rate(0.2, &c, 1.0);
+        assert!((alarm_rate_per_hour(t, &c, 1.0) - 0.2).abs() < 1e-6);
+        let rate = null_alarm_rate(t, &c, 1.0, 10, 120, 300.0, 5);
+        assert!((0.06..=0.26).contains(&rate), "{rate} per hour at T = {t}");
+        assert!(threshold_for_rate(0.01, &c, 1.0) > t);
+    }
+
+    #[test]
+    fn too_few_blocks_give_no_candidate() {
+        let h = [0.0; 4];
+        let i = [0.25; 4];
+        let axis = AxisBlocks {
+            a: 1.0,
+            influence: &h,
+            information: &i,
+            var_floor: 1.0,
+        };
+        assert!(scan(&[axis], &cfg()).is_none());
+    }
+}

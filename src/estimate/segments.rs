@@ -1,0 +1,350 @@
+//! Segments: the IV over all usable data since take-off or since the last
+//! change, on every axis at once, with the change scan.
+//!
+//! The axes share one block clock. Every closed block, the caller asks for
+//! the segment's ratios ([`SegmentTracker::ratios`]) and for the most
+//! likely change in it ([`SegmentTracker::candidate`]); deciding whether
+//! that change is real and worth reporting needs the drag law and is the
+//! caller's ([`crate::pipeline`]). A change splits the segment at the
+//! change time ([`SegmentTracker::split`]): the new segment counts the
+//! post-change data at once. A gap or a landing starts a new flight
+//! ([`SegmentTracker::new_flight`]); the instrument models and the noise
+//! scale `kappa` carry over.
+
+use super::RatioEstimate;
+use super::axis_track::{AxisTrack, TrackConfig};
+use super::blocks::InstrumentModel;
+use super::change::{AxisBlocks, Candidate, ScanConfig, scan, threshold_for_rate};
+use super::segment_solve::RunRatio;
+use crate::error::{EstimateError, Result};
+use crate::sample::{AxisSample, AxisView};
+use std::collections::VecDeque;
+
+/// LS `(ratio, variance)` and the paper IV of one axis over a segment.
+pub type OtherMethods = (Option<(f64, f64)>, Option<RunRatio>);
+
+/// Settings of the segment estimator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegmentConfig {
+    /// Sample time, s.
+    pub ts: f64,
+    /// Block length (and decision period), s.
+    pub block_s: f64,
+    /// How far back the scan looks for a change time, s.
+    pub window_s: f64,
+    /// Shortest first segment of a flight that is published, s.
+    pub min_segment_s: f64,
+    /// Longest stretch of data one estimate uses, s.
+    pub max_segment_s: f64,
+    /// Correlation time allowed for between blocks in the empirical variance, s.
+    pub hac_s: f64,
+    /// Payload warnings per flight hour on an unchanged vehicle.
+    pub false_alarms_per_hour: f64,
+    /// Time constants of the reference-model basis, s.
+    pub basis_time_constants_s: Vec<f64>,
+    /// Prefilter clip time constant, s.
+    pub clip_tau_s: f64,
+}
+
+/// Blocks a change needs after and before it (a solve over fewer blocks
+/// right after a pass start is ill-conditioned: the initial-condition
+/// columns take most of its information).
+const MIN_AFTER: usize = 5;
+const MIN_BEFORE: usize = 10;
+/// Segments at least this long measure the noise scale `kappa`.
+const KAPPA_BLOCKS: usize = 20;
+
+/// The segment estimator of all axes.
+#[derive(Debug, Clone)]
+pub struct SegmentTracker {
+    cfg: SegmentConfig,
+    track: TrackConfig,
+    axes: Vec<AxisTrack>,
+    kappa: Vec<Option<f64>>,
+    last_a: Vec<Option<f64>>,
+    scan: ScanConfig,
+    threshold: f64,
+    /// Start time of each flight block still kept, from `times_first`.
+    times: VecDeque<f64>,
+    times_first: u64,
+    block: u64,
+    in_block: usize,
+    /// The current segment follows a detected change.
+    after_change: bool,
+}
+
+impl SegmentTracker {
+    /// A tracker for `axes` axes.
+    pub fn new(cfg: SegmentConfig, axes: usize) -> Result<Self> {
+        let ok = cfg.ts > 0.0
+            && cfg.block_s >= 10.0 * cfg.ts
+            && cfg.window_s >= cfg.block_s * (MIN_AFTER + 1) as f64
+            && cfg.max_segment_s >= cfg.window_s
+            && cfg.min_segment_s >= cfg.block_s * MIN_AFTER as f64
+            && cfg.false_alarms_per_hour > 0.0
+            && cfg.hac_s >= 0.0;
+        if !ok || axes == 0 {
+            return Err(EstimateError::InvalidArgument(format!(
+                "segment settings {cfg:?} for {axes} axes"
+            )));
+        }
+        let block_len = (cfg.block_s / cfg.ts).round() as usize;
+        let first_refit = (cfg.min_segment_s / cfg.block_s).round() as usize;
+        let refit_blocks: Vec<usize> = (0..4).map(|k| first_refit << k).collect();
+        // samples are kept for the last refresh and for a restart at the oldest
+        // candidate change time
+        let last_refit_s = *refit_blocks.last().unwrap_or(&0) as f64 * cfg.block_s;
+        let keep_s = cfg.window_s.max(last_refit_s) + 2.0 * cfg.block_s;
+        let track = TrackConfig {
+            ts: cfg.ts,
+            block_len,
+            raw_keep: (keep_s / cfg.ts).ceil() as usize,
+            max_blocks: (cfg.max_segment_s / cfg.block_s).round() as usize,
+            refit_blocks,
+            basis_time_constants_s: cfg.basis_time_constants_s.clone(),
+            clip_tau_s: cfg.clip_tau_s,
+            bias_term: true,
+            hac_lags: (cfg.hac_s / cfg.block_s).round() as usize,
+        };
+        let scan = ScanConfig {
+            window_blocks: (cfg.window_s / cfg.block_s).round() as usize,
+            min_after: MIN_AFTER,
+            min_before: MIN_BEFORE,
+        };
+        let threshold = threshold_for_rate(cfg.false_alarms_per_hour, &scan, cfg.block_s);
+        let tracks = (0..axes)
+            .map(|_| AxisTrack::new(track.clone(), None, None))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self {
+            axes: tracks,
+            kappa: vec![None; axes],
+            last_a: vec![None; axes],
+            track,
+            scan,
+            threshold,
+            times: VecDeque::new(),
+            times_first: 0,
+            block: 0,
+            in_block: 0,
+            after_change: false,
+            cfg,
+        })
+    }
+
+    /// The statistic a change must exceed (chi-square scale).
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
+    /// Settings.
+    pub fn config(&self) -> &SegmentConfig {
+        &self.cfg
+    }
+
+    /// A new flight (a gap or a landing): the segment ends, models stay.
+    pub fn new_flight(&mut self) {
+        let models: Vec<Option<InstrumentModel>> =
+            self.axes.iter().map(|a| a.model().cloned()).collect();
+        self.axes = models
+            .into_iter()
+            .zip(&self.last_a)
+            .filter_map(|(m, a)| AxisTrack::new(self.track.clone(), m, *a).ok())
+            .collect();
+        self.times.clear();
+        self.times_first = 0;
+        self.block = 0;
+        self.in_block = 0;
+        self.after_change = false;
+    }
+
+    /// One sample of every axis at time `t_s`; true when it closed a block.
+    pub fn push(&mut self, t_s: f64, samples: &[AxisSample]) -> bool {
+        if self.in_block == 0 {
+            self.times.push_back(t_s);
+            let keep = self.track.max_blocks + 64;
+            while self.times.len() > keep {
+                self.times.pop_front();
+                self.times_first += 1;
+            }
+        }
+        let mut closed = false;
+        for (track, s) in self.axes.iter_mut().zip(samples) {
+            closed |= track.push(s.gyro, s.accel, s.reference);
+        }
+        self.in_block += 1;
+        if self.in_block == self.track.block_len {
+            self.in_block = 0;
+            self.block += 1;
+        }
+        closed
+    }
+
+    /// Blocks in the current segment (of the axes that have any).
+    pub fn blocks(&self) -> usize {
+        self.axes
+            .iter()
+            .map(|a| a.blocks().len())
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// True once the segment is long enough to publish: the first segment
+    /// of a flight after `min_segment_s`, one that follows a change at once.
+    pub fn publishable(&self) -> bool {
+        let min = if self.after_change {
+            MIN_AFTER
+        } else {
+            (self.cfg.min_segment_s / self.cfg.block_s).round() as usize
+        };
+        self.blocks() >= min
+    }
+
+    /// The current segment follows a detected change.
+    pub fn after_change(&self) -> bool {
+        self.after_change
+    }
+
+    /// Start time of block `i` of the current segment, s.
+    pub fn block_start_s(&self, i: usize) -> Option<f64> {
+        let lead = self.lead()?;
+        let idx = lead.first_block() + i as u64;
+        idx.checked_sub(self.times_first)
+            .and_then(|k| self.times.get(k as usize).copied())
+    }
+
+    fn lead(&self) -> Option<&AxisTrack> {
+        self.axes.iter().max_by_key(|a| a.blocks().len())
+    }
+
+    /// The IV ratio per axis over the current segment.
+    pub fn ratios(&self) -> Vec<Option<RunRatio>> {
+        let n = self.blocks();
+        (0..self.axes.len())
+            .map(|i| self.ratio_between(i, 0, n))
+            .collect()
+    }
+
+    /// Learns from the segment's ratios once the scan found no sign of a
+    /// change in it (`clean`): the ratio for the next prefilter, and, on a
+    /// long segment, the noise scale `kappa` of the model-based variance
+    /// (a change inside the segment would inflate it, and with it the
+    /// floor the scan tests against).
+    pub fn learn(&mut self, ratios: &[Option<RunRatio>], clean: bool) {
+        let n = self.blocks();
+        for (i, r) in ratios.iter().enumerate() {
+            let Some(r) = r else { continue };
+            self.last_a[i] = Some(r.a);
+            // the first long segment teaches it whatever the scan says: the
+            // scan needs it as its variance before it can say "clean" (a
+            // prior of the paper scenario's value let a mismatched vehicle
+            // raise 26 false warnings in 100 flights: too small a scale
+            // never looks clean enough to be corrected)
+            let first = self.kappa[i].is_none();
+            if (clean || first) && n >= KAPPA_BLOCKS && r.var_white > 0.0 {
+                self.kappa[i] = Some(r.var_sandwich.max(r.var_empirical) / r.var_white);
+            }
+        }
+    }
+
+    /// Axis `i` over blocks `lo..hi` of the segment (None: no estimate).
+    pub fn ratio_between(&self, i: usize, lo: usize, hi: usize) -> Option<RunRatio> {
+        let track = &self.axes[i];
+        let n = track.blocks().len();
+        if n != self.blocks() || hi > n || hi < lo + MIN_AFTER {
+            return None;
+        }
+        track.ratio(lo, hi, self.kappa[i]).ok()
+    }
+
+    /// The most likely change in the current segment, given its ratios;
+    /// `parts` of the answer are per axis of `ratios`. No scan before the
+    /// noise scale is known on every axis with a ratio.
+    pub fn candidate(&self, ratios: &[Option<RunRatio>]) -> Option<Candidate> {
+        let present: Vec<usize> = (0..ratios.len()).filter(|i| ratios[*i].is_some()).collect();
+        let axes: Vec<AxisBlocks<'_>> = present
+            .iter()
+            .map(|i| {
+                let r = ratios[*i].as_ref()?;
+                Some(AxisBlocks {
+                    a: r.a,
+                    influence: &r.influence,
+                    information: &r.information,
+                    var_floor: r.var_model?,
+                })
+            })
+            .collect::<Option<Vec<_>>>()?;
+        let mut c = scan(&axes, &self.scan)?;
+        let mut parts = vec![None; ratios.len()];
+        for (k, i) in present.iter().enumerate() {
+            parts[*i] = c.parts[k];
+        }
+        c.parts = parts;
+        Some(c)
+    }
+
+    /// Splits the segment before its block `at`: the new segment starts
+    /// there.
+    pub fn split(&mut self, at: usize) -> Result<()> {
+        let Some(lead) = self.lead() else {
+            return Ok(());
+        };
+        let block = lead.first_block() + at as u64;
+        for (track, a) in self.axes.iter_mut().zip(&self.last_a) {
+            track.restart_at(block, *a)?;
+        }
+        self.after_change = true;
+        Ok(())
+    }
+
+    /// LS (ratio, variance) and the paper IV per axis over the segment
+    /// (for summaries).
+    pub fn other_methods(&self) -> Vec<OtherMethods> {
+        self.axes
+            .iter()
+            .zip(&self.kappa)
+            .map(|(t, k)| {
+                let enough = t.blocks().len() >= 2;
+                (
+                    enough.then(|| t.ls_ratio().ok()).flatten(),
+                    enough.then(|| t.paper_ratio(*k).ok()).flatten(),
+                )
+            })
+            .collect()
+    }
+}
+
+/// The segment IV over one whole axis view, as the pipeline's segment
+/// estimator would end it (default settings, no change scan): for the
+/// Monte Carlo's comparison with the batch IV.
+pub fn estimate_view(view: &AxisView<'_>, ts: f64) -> Result<RatioEstimate> {
+    view.validate(64)?;
+    let defaults = super::iv::IvOptions::bias_robust();
+    let cfg = SegmentConfig {
+        ts,
+        block_s: 1.0,
+        window_s: 60.0,
+        min_segment_s: 10.0,
+        max_segment_s: 3600.0,
+        hac_s: 5.0,
+        false_alarms_per_hour: 0.01,
+        basis_time_constants_s: defaults.basis_time_constants_s,
+        clip_tau_s: 0.5,
+    };
+    let mut t = SegmentTracker::new(cfg, 1)?;
+    for k in 0..view.len() {
+        let s = AxisSample {
+            gyro: view.gyro[k],
+            accel: view.accel[k],
+            reference: view.reference[k],
+        };
+        if t.push(k as f64 * ts, &[s]) {
+            let r = t.ratios();
+            t.learn(&r, true);
+        }
+    }
+    let r = t.ratios().pop().flatten().ok_or(EstimateError::TooShort {
+        needed: 10,
+        got: t.blocks(),
+    })?;
+    Ok(r.as_estimate())
+}
