@@ -109,6 +109,9 @@ pub struct Gate {
     last_t_us: Option<u64>,
     intervals: Vec<f64>,
     next_interval: usize,
+    /// The median of `intervals`, refreshed as they change (not per call:
+    /// three calls a sample made sorting the window a third of replay's time).
+    period: Option<f64>,
     bias_n: u64,
     bias_sum: [f64; 4],
     bias: [f64; 4],
@@ -131,6 +134,7 @@ impl Gate {
             last_t_us: None,
             intervals: Vec::with_capacity(cfg.rate_window),
             next_interval: 0,
+            period: None,
             bias_n: 0,
             bias_sum: [0.0; 4],
             bias: [0.0; 4],
@@ -177,6 +181,10 @@ impl Gate {
 
     /// The measured sample period, s (median of recent intervals).
     pub fn period_s(&self) -> Option<f64> {
+        self.period
+    }
+
+    fn median_interval(&self) -> Option<f64> {
         if self.intervals.len() < self.cfg.rate_window.min(8) {
             return None;
         }
@@ -272,11 +280,18 @@ impl Gate {
     }
 
     fn record_interval(&mut self, dt: f64) {
+        let known = self.period;
         if self.intervals.len() < self.cfg.rate_window {
             self.intervals.push(dt);
         } else {
             self.intervals[self.next_interval] = dt;
             self.next_interval = (self.next_interval + 1) % self.cfg.rate_window;
+        }
+        // the median moves only when an interval off it enters the window
+        if known.is_none_or(|p| (dt - p).abs() > 1e-9 * p)
+            || self.intervals.len() < self.cfg.rate_window
+        {
+            self.period = self.median_interval();
         }
     }
 }

@@ -23,7 +23,6 @@
 use crate::detect::{Alert, Detector, DetectorConfig, PayloadChange};
 use crate::drag_law::{DragLaw, MassEstimate};
 use crate::error::{EstimateError, Result};
-use crate::estimate::change::Parts;
 use crate::estimate::ekf::{Ekf, EkfConfig};
 use crate::estimate::fuse::fuse;
 use crate::estimate::iv::{self, IvOptions, Prefilter};
@@ -76,7 +75,7 @@ impl PipelineConfig {
             min_window_s: 10.0,
             solve_every_s: 1.0,
             max_segment_s: 600.0,
-            hac_s: 5.0,
+            hac_s: 10.0,
             false_alarms_per_hour: 0.01,
             min_relative_change: 0.1,
             iv: IvOptions::bias_robust(),
@@ -174,6 +173,9 @@ pub struct Pipeline {
     current: Option<Segment>,
     /// The last flight's last segment, until this flight's is compared with it.
     compare_with: Option<Segment>,
+    /// A significant change found at this block of the segment whose time is
+    /// not settled yet.
+    pending_change: Option<usize>,
     changes: Vec<Change>,
     t_s: f64,
 }
@@ -212,6 +214,7 @@ impl Pipeline {
             segments: Vec::new(),
             current: None,
             compare_with: None,
+            pending_change: None,
             changes: Vec::new(),
             t_s: 0.0,
         })
@@ -227,6 +230,7 @@ impl Pipeline {
             self.segments.push(seg);
         }
         self.tracker.new_flight();
+        self.pending_change = None;
         for ekf in &mut self.ekfs {
             ekf.restart_kinematics();
         }
@@ -315,38 +319,64 @@ impl Pipeline {
         self.tracker
             .learn(ratios, c.as_ref().is_none_or(|c| c.stat < CLEAN_STAT));
         let c = c?;
+        self.pending_change = None;
         if c.stat <= self.tracker.threshold() {
             return None;
         }
-        // the two parts to first order (module change): a short part right
-        // after a pass start is better not solved on its own
-        let part = |f: fn(&Parts) -> (f64, f64)| -> Vec<Option<(f64, f64)>> {
-            ratios
-                .iter()
-                .zip(&c.parts)
-                .map(|(r, p)| {
-                    let (r, p) = (r.as_ref()?, p.as_ref()?);
-                    let (d, v) = f(p);
-                    Some((r.a + d, v.max(0.0).sqrt()))
-                })
-                .collect()
-        };
-        let delta = self.mass_change_of(
-            &part(|p| (p.before, p.var_before)),
-            &part(|p| (p.after, p.var_after)),
-        );
-        if !self.worth_reporting(delta, c.rel_change, c.rel_sd) {
+        if !c.settled {
+            // significant, but a later split fits better: the segment waits,
+            // LAND NOW may already decide on the data after this split
+            self.pending_change = Some(c.block);
             return None;
         }
+        // the two parts solved on their own: the part before as it stands,
+        // the part after by the split itself (a fresh pass from the change,
+        // so that the prefilter's memory of the pre-change flight is
+        // absorbed by its initial-condition terms: solved inside the old
+        // pass, it pulled a +127 g change halfway back); the split is kept
+        // only if the change holds
+        let mut split = self.tracker.clone();
         let before: Vec<Option<RunRatio>> = (0..ratios.len())
             .map(|i| self.tracker.ratio_between(i, 0, c.block))
             .collect();
-        if !self.confirmed(&before, c.block) {
+        split.split(c.block).ok()?;
+        let after = split.ratios();
+        if !self.confirmed(&before, &after) {
+            return None;
+        }
+        let pair = |exact: &Option<RunRatio>, r: &Option<RunRatio>, p: Option<(f64, f64)>| {
+            exact.as_ref().map(|e| (e.a, e.sd())).or_else(|| {
+                r.as_ref()
+                    .zip(p)
+                    .map(|(r, (d, v))| (r.a + d, v.max(0.0).sqrt()))
+            })
+        };
+        let b_pairs: Vec<Option<(f64, f64)>> = (0..ratios.len())
+            .map(|i| {
+                pair(
+                    &before[i],
+                    &ratios[i],
+                    c.parts[i].map(|p| (p.before, p.var_before)),
+                )
+            })
+            .collect();
+        let a_pairs: Vec<Option<(f64, f64)>> = (0..ratios.len())
+            .map(|i| {
+                pair(
+                    &after[i],
+                    &ratios[i],
+                    c.parts[i].map(|p| (p.after, p.var_after)),
+                )
+            })
+            .collect();
+        let delta = self.mass_change_of(&b_pairs, &a_pairs);
+        if !self.worth_reporting(delta, c.rel_change, c.rel_sd) {
             return None;
         }
         let t_change = self.tracker.block_start_s(c.block)?;
+        let t_start = self.tracker.block_start_s(0).unwrap_or(t_change);
         let closed = Segment {
-            t_start_s: self.tracker.block_start_s(0).unwrap_or(t_change),
+            t_start_s: t_start,
             t_end_s: t_change,
             mass: self.fused_mass(&before),
             ratio: before
@@ -354,8 +384,11 @@ impl Pipeline {
                 .map(|r| r.as_ref().map(|r| (r.a, r.sd())))
                 .collect(),
         };
-        self.tracker.split(c.block).ok()?;
-        let mass_after_kg = closed.mass.zip(delta).map(|(m, d)| m.mass + d.0);
+        self.tracker = split;
+        let mass_after_kg = self
+            .fused_mass(&after)
+            .map(|m| m.mass)
+            .or(closed.mass.zip(delta).map(|(m, d)| m.mass + d.0));
         self.segments.push(closed);
         self.compare_with = None;
         Some(Change {
@@ -422,11 +455,10 @@ impl Pipeline {
     /// linearisation (a part whose information share it gets wrong makes a
     /// large statistic from nothing), not a second test at full strength:
     /// a short part's stated variance is conservative by 15 to 20 %.
-    fn confirmed(&self, before: &[Option<RunRatio>], at: usize) -> bool {
-        let n = self.tracker.blocks();
+    fn confirmed(&self, before: &[Option<RunRatio>], after: &[Option<RunRatio>]) -> bool {
         let (mut w, mut wr) = (0.0, 0.0);
-        for (i, b) in before.iter().enumerate() {
-            let (Some(b), Some(a)) = (b, self.tracker.ratio_between(i, at, n)) else {
+        for (b, a) in before.iter().zip(after) {
+            let (Some(b), Some(a)) = (b, a) else {
                 continue;
             };
             let r = (a.a - b.a) / b.a;
@@ -486,11 +518,16 @@ impl Pipeline {
     fn land_mass(&self, ratios: &[Option<RunRatio>]) -> Option<MassEstimate> {
         let n = self.tracker.blocks();
         let window = (self.cfg.window_s / self.cfg.solve_every_s).round() as usize;
-        if !self.tracker.after_change() || n >= window {
-            return self.fused_mass(ratios);
-        }
+        let from = match self.pending_change {
+            // a significant change whose time is not settled yet: the data
+            // after the earliest split it makes significant (any pre-change
+            // data in it pulls the mass back, so this errs on the late side)
+            Some(j) => j + 1,
+            None if self.tracker.after_change() && n < window => 1,
+            None => return self.fused_mass(ratios),
+        };
         let guarded: Vec<Option<RunRatio>> = (0..ratios.len())
-            .map(|i| self.tracker.ratio_between(i, 1, n))
+            .map(|i| self.tracker.ratio_between(i, from, n))
             .collect();
         self.fused_mass(&guarded)
     }
@@ -515,14 +552,17 @@ impl Pipeline {
         fuse(&masses)
     }
 
-    /// Every method over the current segment of every axis: the segment IV
-    /// (`ivb`, what the pipeline publishes), the paper IV (no constant) and
-    /// LS on the same blocks, and the EKF as the pipeline runs it.
+    /// Every method over the current segment of every axis, as (ratio,
+    /// variance): the segment IV (`ivb`, what the pipeline publishes), the
+    /// paper IV (no constant) and LS on the same blocks, and the EKF as the
+    /// pipeline runs it.
     pub fn method_estimates(&self) -> BTreeMap<Method, Vec<Option<(f64, f64)>>> {
         let mut out: BTreeMap<Method, Vec<Option<(f64, f64)>>> = BTreeMap::new();
         let seg = self.current.as_ref();
         for (i, (ls, paper)) in self.tracker.other_methods().into_iter().enumerate() {
-            let ivb = seg.and_then(|s| s.ratio.get(i).copied().flatten());
+            let ivb = seg
+                .and_then(|s| s.ratio.get(i).copied().flatten())
+                .map(|(a, sd)| (a, sd * sd));
             out.entry(Method::Ivb).or_default().push(ivb);
             out.entry(Method::Iv)
                 .or_default()

@@ -148,6 +148,8 @@ pub struct SamplesSummary {
 pub struct Summary {
     /// The log.
     pub file: String,
+    /// Its format ("tlog").
+    pub format: String,
     /// "ok", "no_calibration", "imu_rate_too_low", "no_imu", "no_flight", "too_short" or "error".
     pub status: String,
     /// The status in words.
@@ -347,6 +349,7 @@ fn summarise(
     let mass = o.last.and_then(|l| l.mass);
     Summary {
         file: file.to_string(),
+        format: "tlog".to_string(),
         status: status.to_string(),
         note,
         imu_rate_hz: stats.imu_rate_hz,

@@ -71,3 +71,50 @@ fn pymavlink_written_log_replays_identically() {
         include_str!("data/golden_expected.csv"),
     );
 }
+
+/// The summary of the golden flight: two segments split at the pick-up,
+/// one change dated at it and decided after it, and the headline mass the
+/// same number as its method's estimate and the last segment's.
+#[test]
+fn summary_names_segments_and_the_change() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let out = std::env::temp_dir().join(format!(
+        "massest-golden-{}-summary.json",
+        std::process::id()
+    ));
+    let status = Command::new(env!("CARGO_BIN_EXE_massest"))
+        .arg("replay")
+        .arg(data.join("golden.tlog"))
+        .arg("--calibration")
+        .arg(data.join("golden_calibration.json"))
+        .arg("--summary-json")
+        .arg(&out)
+        .env_remove("MASSEST__CALIBRATION__PATH")
+        .output()
+        .expect("run massest");
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    std::fs::remove_file(&out).ok();
+    let truth: serde_json::Value =
+        serde_json::from_str(include_str!("data/golden.tlog.json")).unwrap();
+    let at = truth["payload"]["at_log_s"].as_f64().unwrap();
+    assert_eq!(s["format"], "tlog");
+    let segs = s["segments"].as_array().unwrap();
+    let changes = s["changes"].as_array().unwrap();
+    assert_eq!(segs.len(), 2, "{segs:?}");
+    assert_eq!(changes.len(), 1, "{changes:?}");
+    let c = &changes[0];
+    let t = c["t_s"].as_f64().unwrap();
+    assert!((t - at).abs() <= 3.0, "change at {t}, pick-up at {at}");
+    assert!(c["detected_t_s"].as_f64().unwrap() > t);
+    assert_eq!(segs[1]["t_start_s"], c["t_s"]);
+    let method = s["method"].as_str().unwrap();
+    assert_eq!(s["mass_kg"], s["estimates"][method]["mass_kg"]);
+    assert_eq!(s["mass_kg"], segs[1]["mass_kg"]);
+    assert_eq!(s["mass_sd_kg"], segs[1]["mass_sd_kg"]);
+}

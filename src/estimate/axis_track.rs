@@ -10,7 +10,7 @@
 //! not at its detection) by running a fresh pass over them.
 //!
 //! The instrument model is refitted on the segment's own data at the ages
-//! in `refit_blocks` (10, 20, 40 and 80 s by default), and each refit
+//! in `refit_blocks` (10, 20 and 40 s by default), and each refit
 //! recomputes the segment's blocks with it from the kept samples, so that
 //! no block keeps the poor instruments of the first seconds; after the
 //! last refit the model is final for the segment. Until an axis has a
@@ -24,6 +24,11 @@ use super::segment_solve::{RunOptions, RunRatio, ratio_over};
 use crate::error::Result;
 use crate::model::LateralModel;
 use std::collections::VecDeque;
+
+/// The reference-model sums take every `DECIMATE`-th sample: 17 coefficients
+/// need no more (the Monte Carlo RMSE did not move), and these sums were a
+/// fifth of a replay's time.
+const DECIMATE: u64 = 2;
 
 /// Settings of one axis track.
 #[derive(Debug, Clone, PartialEq)]
@@ -153,7 +158,7 @@ impl AxisTrack {
         while self.boundaries.front().is_some_and(|b| b.0 < oldest_block) {
             self.boundaries.pop_front();
         }
-        if self.collecting() {
+        if self.sample % DECIMATE == 0 && self.collecting() {
             self.gram.add(&self.phi, gyro, accel);
         }
         if let Some(p) = self.pass.as_mut() {
@@ -245,7 +250,7 @@ impl AxisTrack {
         for (k, s) in self.raw.iter().enumerate().skip(from) {
             bank.step(s[2], &mut phi);
             let idx = self.raw_start + k as u64;
-            if collect && idx / bl - block < collect_until {
+            if collect && idx % DECIMATE == 0 && idx / bl - block < collect_until {
                 self.gram.add(&phi, s[0], s[1]);
             }
             pass.push(s[0], s[1], &phi, &mut open);

@@ -202,6 +202,8 @@ pub struct ReferenceGram {
     gram: Vec<f64>,
     with_gyro: Vec<f64>,
     with_accel: Vec<f64>,
+    /// `[phi, 1]` of the sample being added.
+    scratch: Vec<f64>,
     /// Samples accumulated.
     pub samples: usize,
 }
@@ -215,6 +217,7 @@ impl ReferenceGram {
             gram: vec![0.0; k * (k + 1) / 2],
             with_gyro: vec![0.0; k],
             with_accel: vec![0.0; k],
+            scratch: vec![1.0; k],
             samples: 0,
         }
     }
@@ -223,16 +226,18 @@ impl ReferenceGram {
     #[inline]
     pub fn add(&mut self, phi: &[f64], gyro: f64, accel: f64) {
         let k = self.k;
-        let v = |i: usize| if i + 1 == k { 1.0 } else { phi[i] };
-        let mut idx = 0;
+        let v = &mut self.scratch;
+        v[..k - 1].copy_from_slice(&phi[..k - 1]);
+        let mut rest = &mut self.gram[..];
         for i in 0..k {
-            let vi = v(i);
+            let vi = v[i];
             self.with_gyro[i] += vi * gyro;
             self.with_accel[i] += vi * accel;
-            for j in i..k {
-                self.gram[idx] += vi * v(j);
-                idx += 1;
+            let (row, tail) = rest.split_at_mut(k - i);
+            for (g, vj) in row.iter_mut().zip(&v[i..]) {
+                *g += vi * vj;
             }
+            rest = tail;
         }
         self.samples += 1;
     }
@@ -400,13 +405,17 @@ impl Pass {
 pub fn initial_condition_energy(a_r: &[f64]) -> f64 {
     let (a1, a2) = (a_r[1], a_r[2]);
     let (mut y1, mut y2, mut e) = (0.0f64, 0.0f64, 0.0f64);
-    for r in 0..200_000 {
+    for r in 0..1_000_000 {
         let x = if r == 0 { 1.0 } else { 0.0 };
         let v = x - a1 * y1 - a2 * y2;
         y2 = y1;
         y1 = v;
         if r >= DROP {
             e += v * v;
+        }
+        // past the peak, once the tail adds nothing
+        if r > 16 && v * v < 1e-18 * e && y2 * y2 < 1e-18 * e {
+            break;
         }
     }
     e

@@ -39,6 +39,12 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+/// Blocks after a split that locates a change (but does not decide one).
+pub const MIN_LOCATE: usize = 2;
+
+/// A part must carry this fraction of the information its length gives.
+const MIN_SHARE: f64 = 0.5;
+
 /// One axis of the current segment, as the scan sees it.
 #[derive(Debug, Clone, Copy)]
 pub struct AxisBlocks<'a> {
@@ -88,6 +94,9 @@ pub struct Candidate {
     pub rel_change: f64,
     /// Its standard deviation.
     pub rel_sd: f64,
+    /// No split nearer the end, down to [`MIN_LOCATE`] blocks, fits
+    /// better: the change time is known (a detection waits for it).
+    pub settled: bool,
     /// Per axis (as given), the two parts.
     pub parts: Vec<Option<Parts>>,
 }
@@ -116,6 +125,19 @@ impl Prefix {
         p
     }
 
+    /// Both parts of a split at `j` carry at least half the information
+    /// their length would give at the segment's average excitation. A part
+    /// flown with little manoeuvring makes a ratio estimate with heavy
+    /// tails (a small denominator): an unchanged 10-minute flight gave a
+    /// 6-sd "change" over 8 such blocks, which held 0.47 of their share.
+    fn excited(&self, j: usize, n: usize) -> bool {
+        let total = self.i[n];
+        let after = (total - self.i[j]) / total;
+        let before = self.i[j] / total;
+        let share = (n - j) as f64 / n as f64;
+        after >= MIN_SHARE * share && before >= MIN_SHARE * (1.0 - share)
+    }
+
     /// The offset of one part `lo..hi` from the segment's ratio and its
     /// variance `v / I`.
     fn part(&self, lo: usize, hi: usize, v: f64) -> Option<(f64, f64)> {
@@ -141,14 +163,22 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
     if lo > hi {
         return None;
     }
+    // candidates closer to the end only locate: a change 4 blocks ago makes
+    // a split 4 blocks before it significant too, and the split must not
+    // be taken there
+    let hi_locate = nb.saturating_sub(MIN_LOCATE).max(hi);
     let prefixes: Vec<Prefix> = axes
         .iter()
         .map(|a| Prefix::new(a.influence, a.information))
         .collect();
     let mut best: Option<(usize, f64, f64, f64)> = None;
-    for j in lo..=hi {
+    let mut best_any: Option<(usize, f64)> = None;
+    for j in lo..=hi_locate {
         let (mut w, mut wr) = (0.0, 0.0);
         for (ax, p) in axes.iter().zip(&prefixes) {
+            if !p.excited(j, nb) {
+                continue;
+            }
             let (Some(before), Some(after)) =
                 (p.part(0, j, ax.var_floor), p.part(j, nb, ax.var_floor))
             else {
@@ -166,11 +196,15 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
         }
         let r = wr / w;
         let stat = r * r * w;
-        if best.is_none_or(|b| stat > b.1) {
+        if best_any.is_none_or(|b| stat > b.1) {
+            best_any = Some((j, stat));
+        }
+        if j <= hi && best.is_none_or(|b| stat > b.1) {
             best = Some((j, stat, r, (1.0 / w).sqrt()));
         }
     }
     let (j, stat, rel_change, rel_sd) = best?;
+    let settled = best_any.is_none_or(|b| b.0 == j);
     let parts = axes
         .iter()
         .zip(&prefixes)
@@ -190,6 +224,7 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
         stat,
         rel_change,
         rel_sd,
+        settled,
         parts,
     })
 }
@@ -260,6 +295,7 @@ pub fn null_alarm_rate(
         };
         if let Some(c) = scan(&[axis], cfg)
             && c.stat > stat
+            && c.settled
         {
             alarms += 1;
             x.drain(..c.block);

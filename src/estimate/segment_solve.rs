@@ -13,8 +13,9 @@
 //!
 //! Three variances of `a`, the stated one being their largest:
 //!
-//! - the *sandwich* with the blocks as clusters, `K (sum_b g_b g_b') K'`:
-//!   residual colour within a block is accounted for without a model;
+//! - the *sandwich* with the blocks as clusters, `sum_b h_b^2`
+//!   (`= w' K (sum_b g_b g_b') K' w`): residual colour within a block is
+//!   accounted for without a model;
 //! - the *empirical* variance from the blocks' own scatter with the
 //!   correlation between neighbouring blocks (Bartlett weights over
 //!   `hac_lags` blocks): the slow wander of a model that does not hold
@@ -257,19 +258,13 @@ pub fn ratio_over(
     let total = BlockSums::total(blocks);
     let fit = fit_iv(&total, opts)?;
     let g: Vec<DVector<f64>> = blocks.iter().map(|b| fit.moment_residual(b)).collect();
-    let nz = fit.z.len();
-    let mut meat = DMatrix::zeros(nz, nz);
-    for gb in &g {
-        meat += gb * gb.transpose();
-    }
     let kpsi = fit.k.rows(0, 3).into_owned();
-    let p_cr = &kpsi * &meat * kpsi.transpose();
-    let p_cr = Matrix3::from_fn(|i, j| p_cr[(i, j)]);
     // the weighting of eq. 10: the sandwich once there are enough blocks
-    let p = match opts.kappa {
-        Some(k) if nb < 10 => fit.white_cov_psi * k,
-        _ => p_cr,
-    };
+    // the weighting of eq. 10: the white-noise covariance's shape (its
+    // scale does not move the optimum). The block sandwich has too few
+    // degrees of freedom for a weight: with it the paper scenario's mass
+    // RMSE was 2 to 3 % above the batch IV's, with this one it is equal.
+    let p = fit.white_cov_psi * opts.kappa.unwrap_or(1.0);
     let ratio = model.fit_ratio(&fit.psi(), &p)?;
     let j = model.dpsi(ratio.a);
     let info = p

@@ -49,10 +49,12 @@ pub struct SegmentConfig {
 /// Blocks a change needs after and before it (a solve over fewer blocks
 /// right after a pass start is ill-conditioned: the initial-condition
 /// columns take most of its information).
-const MIN_AFTER: usize = 5;
+const MIN_AFTER: usize = 8;
 const MIN_BEFORE: usize = 10;
 /// Segments at least this long measure the noise scale `kappa`.
 const KAPPA_BLOCKS: usize = 20;
+/// Clean scans a measured noise scale waits for before it is used.
+const KAPPA_DELAY: usize = 2 * MIN_AFTER;
 
 /// The segment estimator of all axes.
 #[derive(Debug, Clone)]
@@ -61,6 +63,10 @@ pub struct SegmentTracker {
     track: TrackConfig,
     axes: Vec<AxisTrack>,
     kappa: Vec<Option<f64>>,
+    /// Scales measured on clean scans, waiting for [`KAPPA_DELAY`] more.
+    kappa_pending: VecDeque<Vec<Option<f64>>>,
+    /// The last [`KAPPA_DELAY`] scales that came due.
+    kappa_recent: VecDeque<Vec<Option<f64>>>,
     last_a: Vec<Option<f64>>,
     scan: ScanConfig,
     threshold: f64,
@@ -90,7 +96,7 @@ impl SegmentTracker {
         }
         let block_len = (cfg.block_s / cfg.ts).round() as usize;
         let first_refit = (cfg.min_segment_s / cfg.block_s).round() as usize;
-        let refit_blocks: Vec<usize> = (0..4).map(|k| first_refit << k).collect();
+        let refit_blocks: Vec<usize> = (0..3).map(|k| first_refit << k).collect();
         // samples are kept for the last refresh and for a restart at the oldest
         // candidate change time
         let last_refit_s = *refit_blocks.last().unwrap_or(&0) as f64 * cfg.block_s;
@@ -118,6 +124,8 @@ impl SegmentTracker {
         Ok(Self {
             axes: tracks,
             kappa: vec![None; axes],
+            kappa_pending: VecDeque::new(),
+            kappa_recent: VecDeque::new(),
             last_a: vec![None; axes],
             track,
             scan,
@@ -152,6 +160,7 @@ impl SegmentTracker {
             .collect();
         self.times.clear();
         self.times_first = 0;
+        self.kappa_pending.clear();
         self.block = 0;
         self.in_block = 0;
         self.after_change = false;
@@ -224,26 +233,72 @@ impl SegmentTracker {
             .collect()
     }
 
-    /// Learns from the segment's ratios once the scan found no sign of a
-    /// change in it (`clean`): the ratio for the next prefilter, and, on a
-    /// long segment, the noise scale `kappa` of the model-based variance
-    /// (a change inside the segment would inflate it, and with it the
-    /// floor the scan tests against).
+    /// Learns from the segment's ratios: the ratio for the next
+    /// prefilter, and the noise scale `kappa` of the model-based variance,
+    /// the mean of the block sandwich and the empirical variance over the
+    /// white-noise one, on a segment of at least 20 blocks. (Their larger,
+    /// noisier, left 3 of 20 +55 g pick-ups unreported against 2 with the
+    /// mean, with no false alarm either way on the mismatch vehicle.)
+    ///
+    /// A change inside the segment inflates that scale fourfold, and with
+    /// it the variance the scan tests against; and the scan cannot see a
+    /// change in the last `MIN_AFTER` blocks. So a new scale is taken only
+    /// `KAPPA_DELAY` blocks after it was measured, when every scan since
+    /// then was `clean` (no candidate at three sd). The first scale of a
+    /// flight is taken at once: without it there is no scan to say
+    /// "clean" (a prior of the paper scenario's value instead let a
+    /// mismatched vehicle raise 26 false warnings in 100 flights: too small
+    /// a scale never looks clean enough to be corrected).
     pub fn learn(&mut self, ratios: &[Option<RunRatio>], clean: bool) {
         let n = self.blocks();
+        if !clean {
+            self.kappa_pending.clear();
+        }
+        let measured: Vec<Option<f64>> = ratios
+            .iter()
+            .map(|r| {
+                let r = r.as_ref()?;
+                (n >= KAPPA_BLOCKS && r.var_white > 0.0)
+                    .then(|| r.var_sandwich.max(r.var_empirical) / r.var_white)
+            })
+            .collect();
         for (i, r) in ratios.iter().enumerate() {
-            let Some(r) = r else { continue };
-            self.last_a[i] = Some(r.a);
-            // the first long segment teaches it whatever the scan says: the
-            // scan needs it as its variance before it can say "clean" (a
-            // prior of the paper scenario's value let a mismatched vehicle
-            // raise 26 false warnings in 100 flights: too small a scale
-            // never looks clean enough to be corrected)
-            let first = self.kappa[i].is_none();
-            if (clean || first) && n >= KAPPA_BLOCKS && r.var_white > 0.0 {
-                self.kappa[i] = Some(r.var_sandwich.max(r.var_empirical) / r.var_white);
+            if let Some(r) = r {
+                self.last_a[i] = Some(r.a);
+            }
+            if self.kappa[i].is_none() && measured[i].is_some() {
+                self.kappa[i] = measured[i];
             }
         }
+        if clean {
+            self.kappa_pending.push_back(measured);
+        }
+        if self.kappa_pending.len() > KAPPA_DELAY {
+            let due = self.kappa_pending.pop_front().unwrap_or_default();
+            for (k, m) in self.kappa.iter_mut().zip(&due) {
+                if m.is_some() {
+                    *k = *m;
+                }
+            }
+            self.kappa_recent.push_back(due);
+            if self.kappa_recent.len() > KAPPA_DELAY {
+                self.kappa_recent.pop_front();
+            }
+        }
+    }
+
+    /// The noise scale the scan tests with: the largest of the last scales
+    /// that came due. The empirical variance's own scatter (about a third
+    /// at 100 blocks) must not set the scan's variance at a low point: a
+    /// 6-sd false change on a 10-minute flight came from a scale at half
+    /// the segment's stated variance. (The estimates themselves use the
+    /// latest scale: with the largest, LAND NOW came 3 s later.)
+    fn scan_kappa(&self, i: usize) -> Option<f64> {
+        self.kappa_recent
+            .iter()
+            .filter_map(|m| m[i])
+            .chain(self.kappa[i])
+            .reduce(f64::max)
     }
 
     /// Axis `i` over blocks `lo..hi` of the segment (None: no estimate).
@@ -269,7 +324,7 @@ impl SegmentTracker {
                     a: r.a,
                     influence: &r.influence,
                     information: &r.information,
-                    var_floor: r.var_model?,
+                    var_floor: r.var_white * self.scan_kappa(*i)?,
                 })
             })
             .collect::<Option<Vec<_>>>()?;
@@ -293,6 +348,7 @@ impl SegmentTracker {
             track.restart_at(block, *a)?;
         }
         self.after_change = true;
+        self.kappa_pending.clear();
         Ok(())
     }
 
@@ -325,7 +381,7 @@ pub fn estimate_view(view: &AxisView<'_>, ts: f64) -> Result<RatioEstimate> {
         window_s: 60.0,
         min_segment_s: 10.0,
         max_segment_s: 3600.0,
-        hac_s: 5.0,
+        hac_s: 10.0,
         false_alarms_per_hour: 0.01,
         basis_time_constants_s: defaults.basis_time_constants_s,
         clip_tau_s: 0.5,
