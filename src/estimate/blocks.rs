@@ -56,7 +56,7 @@ const DROP: usize = 4;
 const T0: usize = 3;
 
 /// Packed index of `(i, j)`, `i <= j`.
-const fn packed(i: usize, j: usize) -> usize {
+pub const fn packed(i: usize, j: usize) -> usize {
     i * COLS - i * (i + 1) / 2 + j
 }
 
@@ -79,6 +79,12 @@ impl Default for BlockSums {
 }
 
 impl BlockSums {
+    /// The packed Gram matrix (index with [`packed`]).
+    #[inline]
+    pub fn packed(&self) -> &[f64; PACKED] {
+        &self.gram
+    }
+
     /// `sum_t c_i(t) c_j(t)`.
     #[inline]
     pub fn get(&self, i: usize, j: usize) -> f64 {
@@ -133,6 +139,8 @@ impl BlockSums {
 #[derive(Debug, Clone, PartialEq)]
 pub struct BasisBank {
     poles: Vec<f64>,
+    /// Per pole: `1 - p^2` and its square root (the section gain).
+    gains: Vec<(f64, f64)>,
     /// Per pole: the previous section output and the previous chain input.
     state: Vec<(f64, f64)>,
 }
@@ -142,7 +150,15 @@ impl BasisBank {
     pub fn new(taus_s: &[f64], ts: f64) -> Result<Self> {
         let poles = poles_from_time_constants(taus_s, ts)?;
         let state = vec![(0.0, 0.0); poles.len()];
-        Ok(Self { poles, state })
+        let gains = poles
+            .iter()
+            .map(|p| (1.0 - p * p, (1.0 - p * p).sqrt()))
+            .collect();
+        Ok(Self {
+            poles,
+            gains,
+            state,
+        })
     }
 
     /// Number of basis signals.
@@ -159,12 +175,13 @@ impl BasisBank {
     #[inline]
     pub fn step(&mut self, x: f64, out: &mut [f64]) {
         let mut chain = x;
-        for ((p, st), o) in self.poles.iter().zip(&mut self.state).zip(out.iter_mut()) {
+        let sections = self.poles.iter().zip(&self.gains).zip(&mut self.state);
+        for (((p, (one_minus, gain)), st), o) in sections.zip(out.iter_mut()) {
             let cur = p * st.0 + st.1;
             st.0 = cur;
             st.1 = chain;
-            *o = (1.0 - p * p).sqrt() * cur;
-            chain = (1.0 - p * p) * cur - p * chain;
+            *o = gain * cur;
+            chain = one_minus * cur - p * chain;
         }
     }
 }

@@ -28,10 +28,15 @@
 //!
 //! Both block-based estimates carry the small-sample factor `B / (B - 1)`.
 
-use super::blocks::{BlockSums, CONST_IDX, IC_IDX, X_IDX, Y_IDX, Z_IDX};
+use super::blocks::{BlockSums, CONST_IDX, IC_IDX, X_IDX, Y_IDX, Z_IDX, packed};
 use crate::error::{EstimateError, Result};
 use crate::model::{LateralModel, psi_to_theta};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+/// The packed index of `(i, j)` in either order.
+fn packed_index(i: usize, j: usize) -> usize {
+    if i <= j { packed(i, j) } else { packed(j, i) }
+}
 
 /// What a run solve needs besides the blocks.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,18 +74,6 @@ impl RunFit {
     /// The estimated `psi`.
     pub fn psi(&self) -> Vector3<f64> {
         Vector3::new(self.theta[0], self.theta[1], self.theta[2])
-    }
-
-    /// The moment residual `s_b - M_b theta` of one block.
-    pub fn moment_residual(&self, b: &BlockSums) -> DVector<f64> {
-        DVector::from_fn(self.z.len(), |i, _| {
-            let zi = self.z[i];
-            let mut g = b.get(zi, Y_IDX);
-            for (j, xj) in self.x.iter().enumerate() {
-                g -= b.get(zi, *xj) * self.theta[j];
-            }
-            g
-        })
     }
 }
 
@@ -257,9 +250,7 @@ pub fn ratio_over(
     }
     let total = BlockSums::total(blocks);
     let fit = fit_iv(&total, opts)?;
-    let g: Vec<DVector<f64>> = blocks.iter().map(|b| fit.moment_residual(b)).collect();
     let kpsi = fit.k.rows(0, 3).into_owned();
-    // the weighting of eq. 10: the sandwich once there are enough blocks
     // the weighting of eq. 10: the white-noise covariance's shape (its
     // scale does not move the optimum). The block sandwich has too few
     // degrees of freedom for a weight: with it the paper scenario's mass
@@ -272,22 +263,37 @@ pub fn ratio_over(
         .ok_or(EstimateError::Singular("parameter covariance"))?;
     let jpj = (j.transpose() * info * j)[0];
     let w = info * j / jpj;
-    let c = kpsi.transpose() * w; // nz
-    let influence: Vec<f64> = g.iter().map(|gb| c.dot(gb)).collect();
-    let information: Vec<f64> = blocks
+    let c = kpsi.transpose() * w; // one weight per instrument
+    // per block, with the packed indices looked up once: h_b = c'(s_b -
+    // M_b theta), i_b = c' M_b,psi J
+    let nz = fit.z.len();
+    let idx_y: Vec<usize> = fit.z.iter().map(|z| packed_index(*z, Y_IDX)).collect();
+    let idx_x: Vec<usize> = fit
+        .z
         .iter()
-        .map(|b| {
-            let mut acc = 0.0;
-            for (i, zi) in fit.z.iter().enumerate() {
-                let mut mj = 0.0;
-                for (k, xk) in fit.x.iter().take(3).enumerate() {
-                    mj += b.get(*zi, *xk) * j[k];
-                }
-                acc += c[i] * mj;
-            }
-            acc
-        })
+        .flat_map(|z| fit.x.iter().map(move |x| packed_index(*z, *x)))
         .collect();
+    let nx = fit.x.len();
+    let mut jx = vec![0.0; nx];
+    jx[..3].copy_from_slice(j.as_slice());
+    let theta = fit.theta.as_slice();
+    let (mut influence, mut information) = (Vec::with_capacity(nb), Vec::with_capacity(nb));
+    for b in blocks {
+        let g = b.packed();
+        let (mut h, mut inf) = (0.0, 0.0);
+        for i in 0..nz {
+            let row = &idx_x[i * nx..(i + 1) * nx];
+            let (mut mx, mut mj) = (0.0, 0.0);
+            for ((k, t), jk) in row.iter().zip(theta).zip(&jx) {
+                mx += g[*k] * t;
+                mj += g[*k] * jk;
+            }
+            h += c[i] * (g[idx_y[i]] - mx);
+            inf += c[i] * mj;
+        }
+        influence.push(h);
+        information.push(inf);
+    }
     let small = nb as f64 / (nb as f64 - 1.0);
     let var_sandwich = small * influence.iter().map(|h| h * h).sum::<f64>();
     let var_empirical = small * bartlett(&influence, opts.hac_lags);
