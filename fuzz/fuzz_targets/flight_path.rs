@@ -60,9 +60,11 @@ fuzz_target!(|data: &[u8]| {
         };
         if let Ingested::Sample(s) = ingest.push(t_us as f64 * 1e-6, sys, 1, &msg) {
             let p = pipe.get_or_insert_with(|| {
+                // the shortest settings the segment estimator takes: half-second
+                // blocks, first estimate after 4 s, scan over 5 s
                 let mut c = PipelineConfig::new(s.period_s);
-                c.min_window_s = 1.0;
-                c.window_s = 2.0;
+                c.min_window_s = 4.0;
+                c.window_s = 5.0;
                 c.solve_every_s = 0.5;
                 Pipeline::new(c, 2, Some(vec![law, law])).unwrap()
             });

@@ -20,7 +20,7 @@ use super::blocks::{
     BasisBank, BlockSums, InstrumentModel, Pass, ReferenceGram, initial_condition_energy,
 };
 use super::iv::clipped_denominator;
-use super::segment_solve::{RunOptions, RunRatio, ratio_over};
+use super::segment_solve::{RunOptions, RunRatio, ratio_over, ratio_over_total};
 use crate::error::Result;
 use crate::model::LateralModel;
 use std::collections::VecDeque;
@@ -29,6 +29,8 @@ use std::collections::VecDeque;
 /// need no more (the Monte Carlo RMSE did not move), and these sums were a
 /// fifth of a replay's time.
 const DECIMATE: u64 = 2;
+/// Blocks between fresh sums of the running total.
+const RESUM: usize = 64;
 
 /// Settings of one axis track.
 #[derive(Debug, Clone, PartialEq)]
@@ -73,6 +75,10 @@ pub struct AxisTrack {
     ic_energy: f64,
     /// Closed blocks; the segment is the last `max_blocks` of them.
     blocks: Vec<BlockSums>,
+    /// The sum of the segment's blocks, kept running (added up afresh every
+    /// `RESUM` blocks so that rounding cannot drift).
+    sum: BlockSums,
+    since_resum: usize,
     open: BlockSums,
     in_block: usize,
     /// Flight block index of `blocks[0]` and of the segment's first block.
@@ -103,6 +109,8 @@ impl AxisTrack {
             pass,
             a_r,
             blocks: Vec::new(),
+            sum: BlockSums::default(),
+            since_resum: 0,
             open: BlockSums::default(),
             in_block: 0,
             first_block: 0,
@@ -171,7 +179,18 @@ impl AxisTrack {
         }
         self.in_block = 0;
         if self.pass.is_some() {
-            self.blocks.push(std::mem::take(&mut self.open));
+            let b = std::mem::take(&mut self.open);
+            self.sum.add(&b);
+            self.blocks.push(b);
+            if self.blocks.len() > self.cfg.max_blocks {
+                // the block that just left the segment
+                let gone = self.blocks[self.blocks.len() - self.cfg.max_blocks - 1];
+                self.sum.subtract(&gone);
+            }
+            self.since_resum += 1;
+            if self.since_resum >= RESUM {
+                self.resum();
+            }
         }
         // amortised trimming: the slice in use is the last max_blocks
         if self.blocks.len() > self.cfg.max_blocks + 64 {
@@ -260,16 +279,24 @@ impl AxisTrack {
         }
         self.open = open;
         self.pass = Some(pass);
+        self.resum();
         Ok(())
+    }
+
+    fn resum(&mut self) {
+        self.sum = BlockSums::total(self.blocks());
+        self.since_resum = 0;
     }
 
     /// The IV ratio over blocks `lo..hi` of [`Self::blocks`].
     pub fn ratio(&self, lo: usize, hi: usize, kappa: Option<f64>) -> Result<RunRatio> {
-        ratio_over(
-            &self.blocks()[lo..hi],
-            &self.model_eq,
-            &self.run_options(kappa),
-        )
+        let blocks = &self.blocks()[lo..hi];
+        let opts = self.run_options(kappa);
+        if lo == 0 && hi == self.blocks().len() {
+            ratio_over_total(blocks, &self.sum, &self.model_eq, &opts)
+        } else {
+            ratio_over(blocks, &self.model_eq, &opts)
+        }
     }
 
     /// The LS ratio and its variance over the segment.

@@ -114,6 +114,14 @@ impl BlockSums {
         self.rows += other.rows;
     }
 
+    /// Takes another block's sums away again.
+    pub fn subtract(&mut self, other: &BlockSums) {
+        for (a, b) in self.gram.iter_mut().zip(&other.gram) {
+            *a -= b;
+        }
+        self.rows -= other.rows;
+    }
+
     /// The sum of a run of blocks.
     pub fn total<'a>(blocks: impl IntoIterator<Item = &'a BlockSums>) -> BlockSums {
         let mut s = BlockSums::default();

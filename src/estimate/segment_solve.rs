@@ -28,9 +28,10 @@
 //!
 //! Both block-based estimates carry the small-sample factor `B / (B - 1)`.
 
-use super::blocks::{BlockSums, CONST_IDX, IC_IDX, X_IDX, Y_IDX, Z_IDX, packed};
+use super::blocks::{BlockSums, CONST_IDX, IC_IDX, PACKED, X_IDX, Y_IDX, Z_IDX, packed};
 use crate::error::{EstimateError, Result};
 use crate::model::{LateralModel, psi_to_theta};
+use crate::signal::solve::dot;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// The packed index of `(i, j)` in either order.
@@ -244,12 +245,23 @@ pub fn ratio_over(
     model: &LateralModel,
     opts: &RunOptions,
 ) -> Result<RunRatio> {
+    ratio_over_total(blocks, &BlockSums::total(blocks), model, opts)
+}
+
+/// [`ratio_over`] given the blocks' sum (kept running by the caller: adding
+/// up a 10-minute segment every second was most of that second's work, a
+/// pass over 380 kB).
+pub fn ratio_over_total(
+    blocks: &[BlockSums],
+    total: &BlockSums,
+    model: &LateralModel,
+    opts: &RunOptions,
+) -> Result<RunRatio> {
     let nb = blocks.len();
     if nb < 2 {
         return Err(EstimateError::TooShort { needed: 2, got: nb });
     }
-    let total = BlockSums::total(blocks);
-    let fit = fit_iv(&total, opts)?;
+    let fit = fit_iv(total, opts)?;
     let kpsi = fit.k.rows(0, 3).into_owned();
     // the weighting of eq. 10: the white-noise covariance's shape (its
     // scale does not move the optimum). The block sandwich has too few
@@ -264,36 +276,27 @@ pub fn ratio_over(
     let jpj = (j.transpose() * info * j)[0];
     let w = info * j / jpj;
     let c = kpsi.transpose() * w; // one weight per instrument
-    // per block, with the packed indices looked up once: h_b = c'(s_b -
-    // M_b theta), i_b = c' M_b,psi J
-    let nz = fit.z.len();
-    let idx_y: Vec<usize> = fit.z.iter().map(|z| packed_index(*z, Y_IDX)).collect();
-    let idx_x: Vec<usize> = fit
-        .z
-        .iter()
-        .flat_map(|z| fit.x.iter().map(move |x| packed_index(*z, *x)))
-        .collect();
-    let nx = fit.x.len();
-    let mut jx = vec![0.0; nx];
-    jx[..3].copy_from_slice(j.as_slice());
-    let theta = fit.theta.as_slice();
-    let (mut influence, mut information) = (Vec::with_capacity(nb), Vec::with_capacity(nb));
-    for b in blocks {
-        let g = b.packed();
-        let (mut h, mut inf) = (0.0, 0.0);
-        for i in 0..nz {
-            let row = &idx_x[i * nx..(i + 1) * nx];
-            let (mut mx, mut mj) = (0.0, 0.0);
-            for ((k, t), jk) in row.iter().zip(theta).zip(&jx) {
-                mx += g[*k] * t;
-                mj += g[*k] * jk;
+    // per block h_b = c'(s_b - M_b theta) and i_b = c' M_b,psi J are linear
+    // in the block's packed Gram matrix: two dot products with
+    // coefficient vectors made once (a gather per product was 92 % of a
+    // second's work on a 600-block segment)
+    let mut alpha = [0.0; PACKED];
+    let mut beta = [0.0; PACKED];
+    for (i, z) in fit.z.iter().enumerate() {
+        alpha[packed_index(*z, Y_IDX)] += c[i];
+        for (k, x) in fit.x.iter().enumerate() {
+            let at = packed_index(*z, *x);
+            alpha[at] -= c[i] * fit.theta[k];
+            if k < 3 {
+                beta[at] += c[i] * j[k];
             }
-            h += c[i] * (g[idx_y[i]] - mx);
-            inf += c[i] * mj;
         }
-        influence.push(h);
-        information.push(inf);
     }
+    // one read of each block for both products
+    let (influence, information): (Vec<f64>, Vec<f64>) = blocks
+        .iter()
+        .map(|b| (dot(&alpha, b.packed()), dot(&beta, b.packed())))
+        .unzip();
     let small = nb as f64 / (nb as f64 - 1.0);
     let var_sandwich = small * influence.iter().map(|h| h * h).sum::<f64>();
     let var_empirical = small * bartlett(&influence, opts.hac_lags);
