@@ -23,6 +23,7 @@
 use crate::detect::{Alert, Detector, DetectorConfig, PayloadChange};
 use crate::drag_law::{DragLaw, MassEstimate};
 use crate::error::{EstimateError, Result};
+use crate::estimate::change::Parts;
 use crate::estimate::ekf::{Ekf, EkfConfig};
 use crate::estimate::fuse::fuse;
 use crate::estimate::iv::{self, IvOptions, Prefilter};
@@ -351,24 +352,13 @@ impl Pipeline {
                     .map(|(r, (d, v))| (r.a + d, v.max(0.0).sqrt()))
             })
         };
-        let b_pairs: Vec<Option<(f64, f64)>> = (0..ratios.len())
-            .map(|i| {
-                pair(
-                    &before[i],
-                    &ratios[i],
-                    c.parts[i].map(|p| (p.before, p.var_before)),
-                )
-            })
-            .collect();
-        let a_pairs: Vec<Option<(f64, f64)>> = (0..ratios.len())
-            .map(|i| {
-                pair(
-                    &after[i],
-                    &ratios[i],
-                    c.parts[i].map(|p| (p.after, p.var_after)),
-                )
-            })
-            .collect();
+        let pairs = |exact: &[Option<RunRatio>], part: fn(&Parts) -> (f64, f64)| {
+            (0..ratios.len())
+                .map(|i| pair(&exact[i], &ratios[i], c.parts[i].as_ref().map(part)))
+                .collect::<Vec<_>>()
+        };
+        let b_pairs = pairs(&before, |p| (p.before, p.var_before));
+        let a_pairs = pairs(&after, |p| (p.after, p.var_after));
         let delta = self.mass_change_of(&b_pairs, &a_pairs);
         if !self.worth_reporting(delta, c.rel_change, c.rel_sd) {
             return None;

@@ -6,15 +6,18 @@
 use std::path::Path;
 use std::process::Command;
 
-fn replay_csv(log: &str) -> String {
+/// Replays a committed log with the golden calibration; `flag` names what
+/// is written to the file whose text is returned (`--out` or `--summary-json`).
+fn replay_to(log: &str, flag: &str, ext: &str) -> String {
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    let out = std::env::temp_dir().join(format!("massest-golden-{}-{log}.csv", std::process::id()));
+    let out =
+        std::env::temp_dir().join(format!("massest-golden-{}-{log}.{ext}", std::process::id()));
     let status = Command::new(env!("CARGO_BIN_EXE_massest"))
         .arg("replay")
         .arg(data.join(log))
         .arg("--calibration")
         .arg(data.join("golden_calibration.json"))
-        .arg("--out")
+        .arg(flag)
         .arg(&out)
         .env_remove("MASSEST__CALIBRATION__PATH")
         .output()
@@ -27,6 +30,10 @@ fn replay_csv(log: &str) -> String {
     let text = std::fs::read_to_string(&out).unwrap();
     std::fs::remove_file(&out).ok();
     text
+}
+
+fn replay_csv(log: &str) -> String {
+    replay_to(log, "--out", "csv")
 }
 
 /// Rows without the file column, numbers parsed.
@@ -77,29 +84,8 @@ fn pymavlink_written_log_replays_identically() {
 /// same number as its method's estimate and the last segment's.
 #[test]
 fn summary_names_segments_and_the_change() {
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    let out = std::env::temp_dir().join(format!(
-        "massest-golden-{}-summary.json",
-        std::process::id()
-    ));
-    let status = Command::new(env!("CARGO_BIN_EXE_massest"))
-        .arg("replay")
-        .arg(data.join("golden.tlog"))
-        .arg("--calibration")
-        .arg(data.join("golden_calibration.json"))
-        .arg("--summary-json")
-        .arg(&out)
-        .env_remove("MASSEST__CALIBRATION__PATH")
-        .output()
-        .expect("run massest");
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
     let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
-    std::fs::remove_file(&out).ok();
+        serde_json::from_str(&replay_to("golden.tlog", "--summary-json", "json")).unwrap();
     let truth: serde_json::Value =
         serde_json::from_str(include_str!("data/golden.tlog.json")).unwrap();
     let at = truth["payload"]["at_log_s"].as_f64().unwrap();
