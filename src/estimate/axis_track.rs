@@ -145,11 +145,6 @@ impl AxisTrack {
         self.first_block + self.blocks.len().saturating_sub(self.cfg.max_blocks) as u64
     }
 
-    /// Flight block index of the segment's first block.
-    pub fn segment_block(&self) -> u64 {
-        self.segment_block
-    }
-
     /// One sample; true when it closed a block.
     pub fn push(&mut self, gyro: f64, accel: f64, reference: f64) -> bool {
         if self.in_block == 0 {

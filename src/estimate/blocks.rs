@@ -24,13 +24,11 @@
 //! roots clipped, [`super::iv::clipped_denominator`]) from zero state at the
 //! pass start, the first `T0 + 4` samples dropped, as the batch IV.
 //!
-//! What depends on the estimate is frozen per pass: the reference model
-//! that makes `p0`, `y0` ([`InstrumentModel`], refitted from
-//! [`ReferenceGram`] as the segment grows and then used for the samples
-//! that follow; an instrument from an older model is still an instrument,
-//! only a slightly less efficient one) and the prefilter (fixed per
-//! segment; with the clip at a 0.5 s time constant it depends on `a` only
-//! for `a > 2 /s`).
+//! What depends on the data is frozen per pass: the reference model that
+//! makes `p0`, `y0` ([`InstrumentModel`], fitted from [`ReferenceGram`];
+//! a refit starts a new pass over the segment, [`super::axis_track`]) and
+//! the prefilter (fixed per segment; with the clip at a 0.5 s time
+//! constant it depends on `a` only for `a > 2 /s`).
 
 use crate::error::{EstimateError, Result};
 use crate::signal::obf::poles_from_time_constants;
@@ -357,16 +355,6 @@ impl Pass {
             u01: 0.0,
             filters: [Pole2::default(); COLS],
         })
-    }
-
-    /// The reference model in use.
-    pub fn model(&self) -> &InstrumentModel {
-        &self.model
-    }
-
-    /// Uses `model` for the samples from now on.
-    pub fn set_model(&mut self, model: InstrumentModel) {
-        self.model = model;
     }
 
     /// One sample: gyro, accel (paper sign) and the basis signals of the

@@ -144,11 +144,6 @@ impl SegmentTracker {
         self.threshold
     }
 
-    /// Settings.
-    pub fn config(&self) -> &SegmentConfig {
-        &self.cfg
-    }
-
     /// A new flight (a gap or a landing): the segment ends, models stay.
     pub fn new_flight(&mut self) {
         let models: Vec<Option<InstrumentModel>> =
