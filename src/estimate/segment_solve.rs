@@ -107,6 +107,15 @@ fn scales(sum: &BlockSums, cols: &[usize]) -> Result<Vec<f64>> {
         .collect()
 }
 
+/// The residual variance of `y ~ X theta` from the Gram alone:
+/// `(y'y - 2 theta'X'y + theta'X'X theta) / (rows - columns)`.
+fn residual_var(sum: &BlockSums, x: &[usize], theta: &DVector<f64>) -> f64 {
+    let xy = sum.vector(x, Y_IDX);
+    let xx = sum.matrix(x, x);
+    let rss = sum.get(Y_IDX, Y_IDX) - 2.0 * theta.dot(&xy) + (theta.transpose() * &xx * theta)[0];
+    rss.max(0.0) / (sum.rows as usize).saturating_sub(x.len()).max(1) as f64
+}
+
 /// The extended IV over summed blocks (equilibrated, as
 /// [`crate::signal::solve::instrumental_variables`]).
 pub fn fit_iv(sum: &BlockSums, opts: &RunOptions) -> Result<RunFit> {
@@ -138,12 +147,7 @@ pub fn fit_iv(sum: &BlockSums, opts: &RunOptions) -> Result<RunFit> {
     let k = DMatrix::from_fn(x.len(), z.len(), |i, j| ke[(i, j)] / (sx[i] * sz[j]));
     let s = sum.vector(&z, Y_IDX);
     let theta = &k * &s;
-    // residual sum of squares from the Gram: y'y - 2 theta'X'y + theta'X'X theta
-    let xy = sum.vector(&x, Y_IDX);
-    let xx = sum.matrix(&x, &x);
-    let rss = sum.get(Y_IDX, Y_IDX) - 2.0 * theta.dot(&xy) + (theta.transpose() * &xx * &theta)[0];
-    let dof = (sum.rows as usize).saturating_sub(x.len()).max(1) as f64;
-    let residual_var = rss.max(0.0) / dof;
+    let residual_var = residual_var(sum, &x, &theta);
     let white_cov_psi = Matrix3::from_fn(|i, j| residual_var * bread[(i, j)] / (sx[i] * sx[j]));
     let fit = RunFit {
         z,
@@ -177,10 +181,7 @@ pub fn fit_ls(sum: &BlockSums, opts: &RunOptions) -> Result<(Vector3<f64>, Matri
     let r = DVector::from_fn(x.len(), |i, _| sum.get(x[i], Y_IDX) / sx[i]);
     let ce = chol.solve(&r);
     let theta = DVector::from_fn(x.len(), |i, _| ce[i] / sx[i]);
-    let xy = sum.vector(&x, Y_IDX);
-    let xxo = sum.matrix(&x, &x);
-    let rss = sum.get(Y_IDX, Y_IDX) - 2.0 * theta.dot(&xy) + (theta.transpose() * &xxo * &theta)[0];
-    let var = rss.max(0.0) / (sum.rows as usize).saturating_sub(x.len()).max(1) as f64;
+    let var = residual_var(sum, &x, &theta);
     let inv = chol.inverse();
     let cov = Matrix3::from_fn(|i, j| var * inv[(i, j)] / (sx[i] * sx[j]));
     Ok((Vector3::new(theta[0], theta[1], theta[2]), cov))
