@@ -9,14 +9,13 @@ use massest::estimate::ekf::{Ekf, EkfConfig};
 use massest::estimate::iv::{self, IvOptions};
 use massest::estimate::ls;
 use massest::estimate::segments::SegmentTracker;
-use massest::pipeline::PipelineConfig;
 use massest::sample::{AxisSample, AxisSeries};
 use massest::sim::{Scenario, simulate};
 use std::hint::black_box;
 
 /// A one-axis tracker fed a whole flight (the segment cap is 600 s).
 fn tracker_after(f: &AxisSeries, ts: f64) -> SegmentTracker {
-    let cfg = PipelineConfig::new(ts).segments();
+    let cfg = massest::settings::pipeline(&massest::settings::defaults()).segments(ts);
     let mut t = SegmentTracker::new(cfg, 1).expect("valid settings");
     for k in 0..f.len() {
         let s = sample(f, k);

@@ -5,8 +5,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use massest::mavlink::flight_log::{LogOptions, write_flight};
 use massest::mavlink::tlog::TlogReader;
-use massest::pipeline::PipelineConfig;
-use massest::replay::{ReaderConfig, ReplayConfig, read_log, replay};
+use massest::replay::{read_log, replay};
 use massest::sim::{Scenario, simulate};
 use std::hint::black_box;
 
@@ -29,17 +28,14 @@ fn benches(c: &mut Criterion) {
             r.stats().read
         })
     });
+    let cfg = massest::settings::replay(&massest::settings::defaults());
     g.bench_function("gated_samples", |b| {
         b.iter(|| {
-            read_log(black_box(&log[..]), &ReaderConfig::default(), |s| {
+            read_log(black_box(&log[..]), &cfg.reader, |s| {
                 black_box(s);
             })
         })
     });
-    let cfg = ReplayConfig {
-        reader: ReaderConfig::default(),
-        pipeline: PipelineConfig::new(0.005),
-    };
     g.bench_function("with_estimation", |b| {
         b.iter(|| replay(black_box(&log[..]), "bench", &cfg, None, |_| {}))
     });

@@ -7,10 +7,11 @@
 //! the exponent (unless it is given).
 
 use crate::calibration::{AXES, AxisCalibration, Calibration, FORMAT, Source, VERSION};
-use crate::drag_law::{DragLaw, MassEstimate, ReferenceFlight};
-use crate::estimate::fuse::fuse;
+use crate::drag_law::{DragLaw, ReferenceFlight};
+use crate::driver::{Driver, DriverConfig, Input};
+use crate::estimate::fuse::{Gaussian, fuse};
 use crate::estimate::iv::{self, IvOptions};
-use crate::ingest::{ReaderConfig, read_log};
+use crate::ingest::{FlightSample, ReaderConfig, read_log};
 use crate::sample::AxisSeries;
 use std::collections::BTreeMap;
 use std::io::Read;
@@ -57,40 +58,129 @@ pub struct CalibrateConfig {
     pub max_rel_sd: f64,
 }
 
-/// One flight's ratio per axis.
-struct FlightRatios {
+/// A calibration flight being captured: its in-flight segments per axis
+/// (roll, pitch) at the measured period. The one capture of the daemon's
+/// calibration flights and of `massest calibrate` (both through
+/// [`crate::driver::Driver`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Capture {
+    mass_kg: f64,
+    segments: Vec<[AxisSeries; 2]>,
+    period_s: Option<f64>,
+    samples: u64,
+}
+
+impl Capture {
+    /// An empty capture of a flight at `mass_kg`.
+    pub fn new(mass_kg: f64) -> Self {
+        Self {
+            mass_kg,
+            segments: Vec::new(),
+            period_s: None,
+            samples: 0,
+        }
+    }
+
+    /// The known mass, kg.
+    pub fn mass_kg(&self) -> f64 {
+        self.mass_kg
+    }
+
+    /// Samples captured.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// Adds one gated flight sample (a new segment where the data broke).
+    pub fn push(&mut self, s: &FlightSample) {
+        if s.new_segment || self.segments.is_empty() {
+            self.segments.push(Default::default());
+        }
+        if let Some(seg) = self.segments.last_mut() {
+            for (series, a) in seg.iter_mut().zip(s.axes) {
+                series.push(a);
+            }
+        }
+        self.period_s = Some(s.period_s);
+        self.samples += 1;
+    }
+
+    /// The flight's ratio per axis: every segment of at least
+    /// `min_segment_s` estimated with the IV, fused by the variances.
+    pub fn ratios(
+        &self,
+        label: &str,
+        cfg: &CalibrateConfig,
+    ) -> Result<FlightRatios, CalibrateError> {
+        let unusable = |reason: String| CalibrateError::Unusable {
+            file: label.into(),
+            reason,
+        };
+        let Some(period) = self.period_s else {
+            return Err(unusable("no armed flight with a pilot reference".into()));
+        };
+        let min_len = (cfg.min_segment_s / period).ceil() as usize;
+        let mut per_axis = [None, None];
+        for (axis, slot) in per_axis.iter_mut().enumerate() {
+            let estimates: Vec<Gaussian> = self
+                .segments
+                .iter()
+                .filter(|seg| seg[axis].len() >= min_len)
+                .filter_map(|seg| iv::estimate(&seg[axis].view(), period, &cfg.iv).ok())
+                .filter(|e| e.rel_sd() <= cfg.max_rel_sd)
+                .map(|e| Gaussian::new(e.a, e.var_a))
+                .collect();
+            *slot = fuse(&estimates);
+        }
+        if per_axis[0].is_none() {
+            return Err(unusable(format!(
+                "no roll-axis estimate: no in-flight segment of {:.0} s with enough manoeuvring",
+                cfg.min_segment_s
+            )));
+        }
+        Ok(FlightRatios {
+            file: label.into(),
+            mass: self.mass_kg,
+            per_axis,
+            samples: self.samples,
+            rate_hz: 1.0 / period,
+        })
+    }
+}
+
+/// One flight's ratio per axis, from [`Capture::ratios`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightRatios {
     file: String,
     mass: f64,
-    per_axis: [Option<MassEstimate>; 2],
+    per_axis: [Option<Gaussian>; 2],
     samples: u64,
     rate_hz: f64,
 }
 
+/// One log's capture: the driver fed with the log, the whole file a
+/// calibration flight at `mass`.
 fn flight_ratios<R: Read>(
     file: &str,
     mass: f64,
     r: R,
     cfg: &CalibrateConfig,
+    driver: &DriverConfig,
 ) -> Result<FlightRatios, CalibrateError> {
-    let mut segments: Vec<[AxisSeries; 2]> = Vec::new();
-    let mut period = 0.0;
-    let stats = read_log(r, &cfg.reader, |s| {
-        if s.new_segment || segments.is_empty() {
-            segments.push(Default::default());
-        }
-        let seg = segments.last_mut().expect("pushed above");
-        for (series, a) in seg.iter_mut().zip(&s.axes) {
-            series.gyro.push(a.gyro);
-            series.accel.push(a.accel);
-            series.reference.push(a.reference);
-        }
-        period = s.period_s;
+    let mut d = Driver::new(driver.clone(), None);
+    d.feed(Input::CalibrationStart {
+        mass_kg: mass,
+        until_disarmed: false,
+    });
+    let stats = read_log(r, &cfg.reader, |input| {
+        d.feed(input);
     })
     .map_err(|source| CalibrateError::Io {
         file: file.into(),
         source,
     })?;
-    if stats.used == 0 || segments.is_empty() {
+    let capture = d.take_capture().unwrap_or_else(|| Capture::new(mass));
+    if capture.samples() == 0 {
         let reason = match stats.imu_rate_hz {
             None => "no IMU stream from the vehicle".to_string(),
             Some(hz) if hz < cfg.reader.min_rate_hz => {
@@ -106,85 +196,50 @@ fn flight_ratios<R: Read>(
             reason,
         });
     }
-    ratios_from_segments(file, mass, &segments, period, stats.used, cfg)
+    capture.ratios(file, cfg)
 }
 
-/// One flight's ratios from its captured segments.
-fn ratios_from_segments(
-    file: &str,
-    mass: f64,
-    segments: &[[AxisSeries; 2]],
-    period: f64,
-    samples: u64,
-    cfg: &CalibrateConfig,
-) -> Result<FlightRatios, CalibrateError> {
-    let min_len = (cfg.min_segment_s / period).ceil() as usize;
-    let mut per_axis = [None, None];
-    for (axis, slot) in per_axis.iter_mut().enumerate() {
-        let estimates: Vec<MassEstimate> = segments
-            .iter()
-            .filter(|seg| seg[axis].len() >= min_len)
-            .filter_map(|seg| iv::estimate(&seg[axis].view(), period, &cfg.iv).ok())
-            .filter(|e| e.rel_sd() <= cfg.max_rel_sd)
-            .map(|e| MassEstimate {
-                mass: e.a,
-                var: e.var_a,
-            })
-            .collect();
-        *slot = fuse(&estimates);
-    }
-    if per_axis[0].is_none() {
-        return Err(CalibrateError::Unusable {
-            file: file.into(),
-            reason: format!(
-                "no roll-axis estimate: no in-flight segment of {:.0} s with enough manoeuvring",
-                cfg.min_segment_s
-            ),
-        });
-    }
-    Ok(FlightRatios {
-        file: file.into(),
-        mass,
-        per_axis,
-        samples,
-        rate_hz: 1.0 / period,
-    })
-}
-
-/// A calibration from one flight captured live (the daemon's calibration
-/// flight): its segments per axis (roll, pitch) at the measured period.
-pub fn calibrate_captured(
+/// A calibration from one flight's gated samples at a known mass (a
+/// simulated flight, or samples a caller gated itself): the same capture
+/// and fit as a calibration flight.
+pub fn calibrate_samples(
     label: &str,
-    mass: f64,
-    segments: &[[AxisSeries; 2]],
-    period_s: f64,
+    mass_kg: f64,
+    samples: impl IntoIterator<Item = FlightSample>,
     cfg: &CalibrateConfig,
     now_unix_s: u64,
 ) -> Result<Calibration, CalibrateError> {
-    let samples = segments.iter().map(|s| s[0].len() as u64).sum();
-    let r = ratios_from_segments(label, mass, segments, period_s, samples, cfg)?;
-    from_ratios(vec![r], cfg, now_unix_s)
+    let mut c = Capture::new(mass_kg);
+    for s in samples {
+        c.push(&s);
+    }
+    from_ratios(vec![c.ratios(label, cfg)?], cfg, now_unix_s)
 }
 
-/// Makes a calibration from `(file name, known mass kg, reader)` flights.
+/// Makes a calibration from `(file name, known mass kg, reader)` flights,
+/// each read through the driver as a replay reads it.
 pub fn calibrate<R: Read>(
     flights: Vec<(String, f64, R)>,
     cfg: &CalibrateConfig,
+    driver: &DriverConfig,
     now_unix_s: u64,
 ) -> Result<Calibration, CalibrateError> {
     let mut ratios = Vec::new();
     for (file, mass, r) in flights {
-        ratios.push(flight_ratios(&file, mass, r, cfg)?);
+        ratios.push(flight_ratios(&file, mass, r, cfg, driver)?);
     }
     from_ratios(ratios, cfg, now_unix_s)
 }
 
-/// The laws from the flights' ratios.
-fn from_ratios(
+/// The laws from the flights' ratios (one or more flights).
+pub fn from_ratios(
     ratios: Vec<FlightRatios>,
     cfg: &CalibrateConfig,
     now_unix_s: u64,
 ) -> Result<Calibration, CalibrateError> {
+    if ratios.is_empty() {
+        return Err(CalibrateError::Fit("no flight to calibrate from".into()));
+    }
     let distinct = {
         let mut m: Vec<f64> = ratios.iter().map(|r| r.mass).collect();
         m.sort_by(f64::total_cmp);
@@ -198,7 +253,7 @@ fn from_ratios(
             .filter_map(|r| {
                 r.per_axis[i].map(|e| ReferenceFlight {
                     mass: r.mass,
-                    a: e.mass,
+                    a: e.mean,
                     var_a: e.var,
                 })
             })
@@ -223,15 +278,12 @@ fn from_ratios(
         );
     }
     let fitted = cfg.drag_exponent.is_none() && distinct >= 2;
-    let gammas: Vec<MassEstimate> = axes
+    let gammas: Vec<Gaussian> = axes
         .values()
-        .map(|a| MassEstimate {
-            mass: a.law.gamma,
-            var: a.law.cov[1][1],
-        })
+        .map(|a| Gaussian::new(a.law.gamma, a.law.cov[1][1]))
         .collect();
     let (gamma, gamma_sd) = match fuse(&gammas) {
-        Some(g) if fitted => (g.mass, g.sd()),
+        Some(g) if fitted => (g.mean, g.sd()),
         _ => (axes["roll"].law.gamma, 0.0),
     };
     let mut rates: Vec<f64> = ratios.iter().map(|r| r.rate_hz).collect();
@@ -249,7 +301,7 @@ fn from_ratios(
                     .per_axis
                     .iter()
                     .zip(AXES)
-                    .filter_map(|(e, n)| e.map(|e| (n.to_string(), [e.mass, e.sd()])))
+                    .filter_map(|(e, n)| e.map(|e| (n.to_string(), [e.mean, e.sd()])))
                     .collect(),
                 samples: r.samples,
             })

@@ -129,7 +129,7 @@ impl Calibration {
                 && l.lambda_ref > 0.0
                 && l.m_ref.is_finite()
                 && l.m_ref > 0.0
-                && (-1.0..0.95).contains(&l.gamma))
+                && crate::drag_law::check_gamma(l.gamma).is_ok())
             {
                 return Err(bad(format!("axis {name}: drag law {l:?}")));
             }

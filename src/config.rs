@@ -130,6 +130,16 @@ pub struct InputConfig {
     pub rc_max_us: u16,
     /// Hz.
     pub min_rate_hz: f64,
+    /// Hz.
+    pub max_rate_hz: f64,
+    /// Sample periods.
+    pub gap_periods: f64,
+    /// s.
+    pub restart_s: f64,
+    /// Samples.
+    pub bias_min_samples: u64,
+    /// Intervals.
+    pub rate_window: u64,
 }
 
 /// `[calibration]`.
@@ -138,6 +148,8 @@ pub struct InputConfig {
 pub struct CalibrationConfig {
     /// Calibration file; empty = none.
     pub path: String,
+    /// Relative sd.
+    pub max_rel_sd: f64,
 }
 
 /// What LAND NOW also does.
@@ -164,6 +176,12 @@ pub struct AlertsConfig {
     pub false_alarms_per_hour: f64,
     /// none / land.
     pub land_action: LandAction,
+    /// Solves.
+    pub land_hold_solves: u32,
+    /// s.
+    pub land_repeat_s: f64,
+    /// Relative sd.
+    pub land_max_rel_sd: f64,
 }
 
 /// `[estimator]`.
@@ -209,6 +227,25 @@ pub struct Config {
 }
 
 impl Config {
+    /// The embedded defaults alone: the one source of every default (the
+    /// library's settings are built from a `Config`, never from numbers of
+    /// their own).
+    pub fn embedded() -> Self {
+        Self::from_toml_str(DEFAULTS_TOML).expect("the embedded defaults parse (tested)")
+    }
+
+    /// A whole configuration from TOML text alone (no embedded defaults
+    /// under it, no environment): every key must be there; validated.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let cfg: Self = config::Config::builder()
+            .add_source(config::File::from_str(text, config::FileFormat::Toml))
+            .build()
+            .and_then(|c| c.try_deserialize())
+            .map_err(|e| ConfigError::Load(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
     /// Embedded defaults, then `file`, then the environment; validated.
     pub fn load(file: Option<&Path>) -> Result<Self, ConfigError> {
         let mut b = config::Config::builder().add_source(config::File::from_str(
@@ -239,7 +276,59 @@ impl Config {
     /// Checks every range; the error names the key.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let d = &self.daemon;
-        let checks: [(&'static str, f64, f64, f64, &'static str); 24] = [
+        let i = &self.input;
+        let checks: [(&'static str, f64, f64, f64, &'static str); 32] = [
+            (
+                "input.max_rate_hz",
+                i.max_rate_hz,
+                i.min_rate_hz,
+                10000.0,
+                "[min_rate_hz, 10000]",
+            ),
+            ("input.gap_periods", i.gap_periods, 2.0, 100.0, "[2, 100]"),
+            ("input.restart_s", i.restart_s, 0.01, 60.0, "[0.01, 60]"),
+            (
+                "input.bias_min_samples",
+                i.bias_min_samples as f64,
+                1.0,
+                1e5,
+                "[1, 100000]",
+            ),
+            (
+                "input.rate_window",
+                i.rate_window as f64,
+                3.0,
+                1001.0,
+                "[3, 1001]",
+            ),
+            (
+                "calibration.max_rel_sd",
+                self.calibration.max_rel_sd,
+                0.001,
+                1.0,
+                "[0.001, 1]",
+            ),
+            (
+                "alerts.land_hold_solves",
+                f64::from(self.alerts.land_hold_solves),
+                1.0,
+                10.0,
+                "[1, 10]",
+            ),
+            (
+                "alerts.land_repeat_s",
+                self.alerts.land_repeat_s,
+                1.0,
+                60.0,
+                "[1, 60]",
+            ),
+            (
+                "alerts.land_max_rel_sd",
+                self.alerts.land_max_rel_sd,
+                0.001,
+                1.0,
+                "[0.001, 1]",
+            ),
             (
                 "daemon.component_id",
                 f64::from(d.component_id),
@@ -389,13 +478,6 @@ impl Config {
                 "[1e-6, 100]",
             ),
             (
-                "estimator.drag_exponent",
-                self.estimator.drag_exponent,
-                -1.0,
-                0.949_999,
-                "[-1, 0.95)",
-            ),
-            (
                 "estimator.ekf_q_a",
                 self.estimator.ekf_q_a,
                 0.0,
@@ -419,6 +501,13 @@ impl Config {
                 key: "signing.require_signed",
                 value: "true".into(),
                 range: "false unless signing.key_file is set",
+            });
+        }
+        if crate::drag_law::check_gamma(self.estimator.drag_exponent).is_err() {
+            return Err(ConfigError::Range {
+                key: "estimator.drag_exponent",
+                value: self.estimator.drag_exponent.to_string(),
+                range: crate::drag_law::GAMMA_RANGE,
             });
         }
         for (key, value, lo, hi, range) in checks {

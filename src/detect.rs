@@ -37,19 +37,6 @@ pub struct DetectorConfig {
     pub max_rel_sd: f64,
 }
 
-impl Default for DetectorConfig {
-    fn default() -> Self {
-        Self {
-            max_mass_kg: 0.55,
-            payload_step_kg: 0.05,
-            confidence: 0.95,
-            hold: 2,
-            repeat_s: 5.0,
-            max_rel_sd: 0.05,
-        }
-    }
-}
-
 /// How serious an alert is (MAVLink STATUSTEXT severities).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "UPPERCASE")]
@@ -255,7 +242,7 @@ mod tests {
     /// GIVEN an unchanged flight below the limit WHEN evaluated for minutes THEN nothing is raised.
     #[test]
     fn unchanged_flight_raises_nothing() {
-        let mut d = Detector::new(DetectorConfig::default());
+        let mut d = Detector::new(crate::settings::detector(&crate::settings::defaults()));
         for k in 0..600 {
             let wobble = 0.004 * ((k as f64) * 0.7).sin();
             assert!(d.evaluate(k as f64, est(0.455 + wobble, 0.006)).is_empty());
@@ -266,7 +253,7 @@ mod tests {
     /// evaluations, repeated every 5 s, re-armed after it clears.
     #[test]
     fn land_now_holds_repeats_and_rearms() {
-        let mut d = Detector::new(DetectorConfig::default());
+        let mut d = Detector::new(crate::settings::detector(&crate::settings::defaults()));
         let mut all = Vec::new();
         for k in 0..20 {
             all.extend(d.evaluate(k as f64, est(0.582, 0.006)));
@@ -287,7 +274,7 @@ mod tests {
     /// below the step is not reported.
     #[test]
     fn payload_warning_text() {
-        let d = Detector::new(DetectorConfig::default());
+        let d = Detector::new(crate::settings::detector(&crate::settings::defaults()));
         let c = PayloadChange {
             delta_kg: 0.057,
             delta_sd_kg: 0.012,
@@ -305,7 +292,7 @@ mod tests {
 
     #[test]
     fn uncertain_estimates_decide_nothing_and_say_so_once() {
-        let mut d = Detector::new(DetectorConfig::default());
+        let mut d = Detector::new(crate::settings::detector(&crate::settings::defaults()));
         let first = d.evaluate(0.0, est(0.9, 0.2));
         assert_eq!(first.len(), 1);
         assert_eq!(first[0].severity, Severity::Info);

@@ -190,12 +190,18 @@ fn check_flight(f: &ReferenceFlight) -> Result<()> {
     }
 }
 
-fn check_gamma(gamma: f64) -> Result<()> {
+/// The drag exponents a law may have, as a range in words: below -1 the
+/// law is not a drag, at 1 the mass no longer follows from the ratio.
+pub const GAMMA_RANGE: &str = "[-1, 0.95)";
+
+/// Checks a drag exponent against [`GAMMA_RANGE`] (the one check: the
+/// configuration, `simulate` and the fits all call it).
+pub fn check_gamma(gamma: f64) -> Result<()> {
     if gamma.is_finite() && (-1.0..0.95).contains(&gamma) {
         Ok(())
     } else {
         Err(EstimateError::InvalidArgument(format!(
-            "drag exponent {gamma} outside [-1, 0.95)"
+            "drag exponent {gamma} outside {GAMMA_RANGE}"
         )))
     }
 }

@@ -37,17 +37,6 @@ pub struct GateConfig {
     pub rate_window: usize,
 }
 
-impl Default for GateConfig {
-    fn default() -> Self {
-        Self {
-            gap_periods: 5.0,
-            restart_s: 1.0,
-            bias_min_samples: 50,
-            rate_window: 31,
-        }
-    }
-}
-
 /// Samples rejected, per reason.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct Rejects {
@@ -311,7 +300,7 @@ mod tests {
 
     #[test]
     fn ground_then_flight_removes_biases_and_measures_the_rate() {
-        let mut g = Gate::new(GateConfig::default());
+        let mut g = Gate::new(crate::settings::reader(&crate::settings::defaults()).gate);
         for k in 0..100 {
             assert_eq!(g.push(&imu(k * 5000, 0.01)), Gated::Rejected);
         }
@@ -342,7 +331,7 @@ mod tests {
 
     #[test]
     fn a_short_hole_is_filled_a_long_one_splits() {
-        let mut g = Gate::new(GateConfig::default());
+        let mut g = Gate::new(crate::settings::reader(&crate::settings::defaults()).gate);
         g.set_armed(true);
         g.set_reference(0.0, 0.0);
         for k in 0..40 {
@@ -371,7 +360,7 @@ mod tests {
 
     #[test]
     fn bad_samples_are_rejected_by_reason_and_gaps_split() {
-        let mut g = Gate::new(GateConfig::default());
+        let mut g = Gate::new(crate::settings::reader(&crate::settings::defaults()).gate);
         g.set_armed(true);
         g.set_reference(0.0, 0.0);
         for k in 0..40 {

@@ -3,8 +3,9 @@
 //! [`Ingest`] takes one message at a time (the daemon); [`read_log`] a
 //! whole tlog (replay, calibration).
 
+use crate::driver::Input;
 use crate::gate::{Gate, GateConfig, Gated, Rejects};
-use crate::mavlink::decode::{DecodeCounters, Decoder, DecoderConfig, Event};
+use crate::mavlink::decode::{DecodeCounters, Decoder, DecoderConfig, Event, VehicleId};
 use crate::mavlink::dialect::MavMessage;
 use crate::mavlink::tlog::{TlogReader, TlogStats};
 use crate::sample::AxisSample;
@@ -22,17 +23,6 @@ pub struct ReaderConfig {
     pub min_rate_hz: f64,
     /// Above this IMU rate nothing is estimated (a broken clock), Hz.
     pub max_rate_hz: f64,
-}
-
-impl Default for ReaderConfig {
-    fn default() -> Self {
-        Self {
-            decoder: DecoderConfig::default(),
-            gate: GateConfig::default(),
-            min_rate_hz: 50.0,
-            max_rate_hz: 2000.0,
-        }
-    }
 }
 
 /// One gated flight sample.
@@ -98,6 +88,8 @@ pub enum Ingested {
         armed: bool,
         /// Just disarmed (a flight ended).
         disarmed: bool,
+        /// Who sent it.
+        vehicle: VehicleId,
     },
     /// Anything else.
     Other,
@@ -141,7 +133,14 @@ impl Ingest {
                 self.gate.set_armed(a);
                 let disarmed = self.armed && !a;
                 self.armed = a;
-                Ingested::Heartbeat { armed: a, disarmed }
+                match self.decoder.vehicle() {
+                    Some(vehicle) => Ingested::Heartbeat {
+                        armed: a,
+                        disarmed,
+                        vehicle,
+                    },
+                    None => Ingested::Other,
+                }
             }
             Some(Event::Landed(l)) => {
                 self.gate.set_landed(l);
@@ -212,11 +211,13 @@ pub struct LogStats {
     pub span_us: Option<(u64, u64)>,
 }
 
-/// Reads a tlog and calls `on_sample` for every gated flight sample.
+/// Reads a tlog and calls `on_input` with what the estimator driver is
+/// fed from it, as the daemon feeds it live: every gated flight sample
+/// (short holes filled) and every disarm, at the record's time.
 pub fn read_log<R: Read>(
     r: R,
     cfg: &ReaderConfig,
-    mut on_sample: impl FnMut(&FlightSample),
+    mut on_input: impl FnMut(Input),
 ) -> io::Result<LogStats> {
     let mut reader = TlogReader::new(r);
     let mut ingest = Ingest::new(*cfg);
@@ -227,10 +228,12 @@ pub fn read_log<R: Read>(
         last = rec.t_us;
         let Some(msg) = rec.message else { continue };
         let t_s = rec.t_us.saturating_sub(t0) as f64 * 1e-6;
-        if let Ingested::Sample(s) = ingest.push(t_s, rec.system_id, rec.component_id, &msg) {
-            for s in s.with_fill() {
-                on_sample(&s);
-            }
+        match ingest.push(t_s, rec.system_id, rec.component_id, &msg) {
+            Ingested::Sample(s) => s.with_fill().for_each(|s| on_input(Input::Sample(s))),
+            Ingested::Heartbeat { disarmed: true, .. } => on_input(Input::Disarmed {
+                unix_s: rec.t_us / 1_000_000,
+            }),
+            _ => {}
         }
     }
     Ok(LogStats {

@@ -11,10 +11,11 @@
 pub mod calibrate;
 pub mod calibration;
 pub mod config;
-pub mod corpus;
 pub mod daemon;
+pub mod demo;
 pub mod detect;
 pub mod drag_law;
+pub mod driver;
 pub mod error;
 pub mod estimate;
 pub mod gate;

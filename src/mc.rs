@@ -10,7 +10,7 @@
 //! two reference flights), and the mass error against window length.
 
 use crate::drag_law::{DragLaw, MassEstimate, ReferenceFlight};
-use crate::estimate::fuse::fuse;
+use crate::estimate::fuse::{Gaussian, fuse};
 use crate::estimate::{Method, RatioEstimate, estimate_all};
 use crate::sim::{Scenario, simulate};
 use rayon::prelude::*;
@@ -220,20 +220,17 @@ fn pair_mass(
 
 /// The ratio of one dataset fused over axes.
 fn fused_ratio(method: Method, d: &DatasetEstimates) -> Option<f64> {
-    let per: Vec<MassEstimate> = d
+    let per: Vec<Gaussian> = d
         .iter()
         .filter_map(|axis| {
             let e = (*axis.get(&method)?)?;
-            Some(MassEstimate {
-                mass: e.a,
-                var: e.var_a,
-            })
+            Some(Gaussian::new(e.a, e.var_a))
         })
         .collect();
     if per.len() < d.len() {
         return None;
     }
-    fuse(&per).map(|f| f.mass)
+    fuse(&per).map(|f| f.mean)
 }
 
 fn gram_key(m: f64) -> String {

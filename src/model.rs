@@ -95,8 +95,7 @@ impl LateralModel {
     }
 
     /// [`Self::fit_ratio`] given the information matrix `P^-1` instead of
-    /// `P`, so that a coordinate known exactly (zero information: the
-    /// integrator `psi1 = 1` when it is imposed) needs no inverse.
+    /// `P` (the segment solve has it without an inverse).
     pub fn fit_ratio_info(&self, psi_hat: &Vector3<f64>, info: &Matrix3<f64>) -> Result<RatioFit> {
         let info = *info;
         if !psi_hat.iter().chain(info.iter()).all(|v| v.is_finite()) {

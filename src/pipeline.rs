@@ -23,15 +23,14 @@
 use crate::detect::{Alert, Detector, DetectorConfig, PayloadChange};
 use crate::drag_law::{DragLaw, MassEstimate};
 use crate::error::{EstimateError, Result};
+use crate::estimate::Method;
 use crate::estimate::change::Parts;
 use crate::estimate::ekf::{Ekf, EkfConfig};
 use crate::estimate::fuse::fuse;
-use crate::estimate::iv::{self, IvOptions, Prefilter};
+use crate::estimate::iv::IvOptions;
 use crate::estimate::segment_solve::RunRatio;
 use crate::estimate::segments::{SegmentConfig, SegmentTracker};
-use crate::estimate::{Method, RatioEstimate};
 pub use crate::sample::AxisSample;
-use crate::sample::AxisSeries;
 use std::collections::BTreeMap;
 
 /// A segment whose best change candidate stays below this statistic
@@ -41,8 +40,6 @@ const CLEAN_STAT: f64 = 9.0;
 /// Pipeline settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PipelineConfig {
-    /// Sample time, s.
-    pub ts: f64,
     /// How far back the change scan looks for a change time, s.
     pub window_s: f64,
     /// Shortest first segment of a flight that is published, s.
@@ -68,31 +65,10 @@ pub struct PipelineConfig {
 }
 
 impl PipelineConfig {
-    /// Defaults at sample time `ts`.
-    pub fn new(ts: f64) -> Self {
-        Self {
-            ts,
-            window_s: 60.0,
-            min_window_s: 10.0,
-            solve_every_s: 1.0,
-            max_segment_s: 600.0,
-            hac_s: 10.0,
-            false_alarms_per_hour: 0.01,
-            min_relative_change: 0.1,
-            iv: IvOptions::bias_robust(),
-            ekf_q_a: 1e-6,
-            detector: DetectorConfig::default(),
-        }
-    }
-
-    /// The segment estimator's settings.
-    pub fn segments(&self) -> SegmentConfig {
-        let clip_tau_s = match self.iv.prefilter {
-            Prefilter::Structured { clip_tau_s, .. } => clip_tau_s,
-            _ => 0.5,
-        };
+    /// The segment estimator's settings at sample time `ts`.
+    pub fn segments(&self, ts: f64) -> SegmentConfig {
         SegmentConfig {
-            ts: self.ts,
+            ts,
             block_s: self.solve_every_s,
             window_s: self.window_s,
             min_segment_s: self.min_window_s,
@@ -100,7 +76,7 @@ impl PipelineConfig {
             hac_s: self.hac_s,
             false_alarms_per_hour: self.false_alarms_per_hour,
             basis_time_constants_s: self.iv.basis_time_constants_s.clone(),
-            clip_tau_s,
+            clip_tau_s: self.iv.prefilter.clip_tau_s(),
         }
     }
 }
@@ -164,6 +140,8 @@ pub struct Output {
 #[derive(Debug, Clone)]
 pub struct Pipeline {
     cfg: PipelineConfig,
+    /// Sample time, s.
+    ts: f64,
     laws: Option<Vec<DragLaw>>,
     tracker: SegmentTracker,
     ekfs: Vec<Ekf>,
@@ -178,25 +156,39 @@ pub struct Pipeline {
     /// not settled yet.
     pending_change: Option<usize>,
     changes: Vec<Change>,
+    /// Every method on the last segment of the last flight that ended.
+    ended_flight: Option<MethodEstimates>,
     t_s: f64,
 }
 
+/// Per method, (ratio, variance) per axis.
+pub type MethodEstimates = BTreeMap<Method, Vec<Option<(f64, f64)>>>;
+
 impl Pipeline {
-    /// A pipeline over `axes` axes (roll, then pitch) with one calibrated
-    /// drag law per axis; without laws it estimates the ratios only.
-    pub fn new(cfg: PipelineConfig, axes: usize, laws: Option<Vec<DragLaw>>) -> Result<Self> {
+    /// A pipeline at sample time `ts` over `axes` axes (roll, then pitch)
+    /// with one calibrated drag law per axis; without laws it estimates
+    /// the ratios only.
+    pub fn new(
+        cfg: PipelineConfig,
+        ts: f64,
+        axes: usize,
+        laws: Option<Vec<DragLaw>>,
+    ) -> Result<Self> {
         if axes == 0 || axes > 2 || laws.as_ref().is_some_and(|l| l.len() != axes) {
             return Err(EstimateError::InvalidArgument(format!(
                 "{axes} axes with {} drag laws",
                 laws.as_ref().map_or(0, |l| l.len())
             )));
         }
-        let timing_ok = cfg.ts > 0.0 && cfg.ts.is_finite() && cfg.window_s >= cfg.min_window_s;
+        let timing_ok = ts > 0.0 && ts.is_finite() && cfg.window_s >= cfg.min_window_s;
         if !timing_ok {
-            return Err(EstimateError::InvalidArgument("pipeline timing".into()));
+            return Err(EstimateError::InvalidArgument(format!(
+                "sample time {ts} s, window {} s, first segment {} s",
+                cfg.window_s, cfg.min_window_s
+            )));
         }
-        let tracker = SegmentTracker::new(cfg.segments(), axes)?;
-        let mut ekf_cfg = EkfConfig::paper(cfg.ts);
+        let tracker = SegmentTracker::new(cfg.segments(ts), axes)?;
+        let mut ekf_cfg = EkfConfig::paper(ts);
         ekf_cfg.q[2] = cfg.ekf_q_a;
         let ekfs = (0..axes)
             .map(|i| {
@@ -210,6 +202,7 @@ impl Pipeline {
             detector: Detector::new(cfg.detector),
             tracker,
             cfg,
+            ts,
             laws,
             ekfs,
             segments: Vec::new(),
@@ -217,13 +210,33 @@ impl Pipeline {
             compare_with: None,
             pending_change: None,
             changes: Vec::new(),
+            ended_flight: None,
             t_s: 0.0,
         })
+    }
+
+    /// The sample time it runs at, s.
+    pub fn sample_time(&self) -> f64 {
+        self.ts
+    }
+
+    /// Takes over what `old` flew (segments, changes, the flight to compare
+    /// the next with): the same vehicle at another IMU rate.
+    pub fn continue_from(&mut self, mut old: Pipeline) {
+        old.break_segment();
+        self.segments = old.segments;
+        self.changes = old.changes;
+        self.compare_with = old.compare_with;
+        self.ended_flight = old.ended_flight;
     }
 
     /// The data so far is another flight (a gap or a landing): the segment
     /// ends; the next flight's first segment is compared with it.
     pub fn break_segment(&mut self) {
+        if self.current.is_some() {
+            // what the summary reports once the flight is over
+            self.ended_flight = Some(self.method_estimates());
+        }
         if let Some(seg) = self.current.take() {
             if seg.mass.is_some() || seg.ratio.iter().any(|r| r.is_some()) {
                 self.compare_with = Some(seg.clone());
@@ -248,6 +261,13 @@ impl Pipeline {
             return None;
         }
         Some(self.decide())
+    }
+
+    /// The sensor time of the sample expected to close the open block
+    /// (the next decision), s: lets a caller hand samples over once per
+    /// decision instead of once per sample.
+    pub fn next_decision_s(&self) -> f64 {
+        self.t_s + self.tracker.samples_to_block_end() as f64 * self.ts
     }
 
     /// The statistic a change must exceed (chi-square scale).
@@ -545,10 +565,13 @@ impl Pipeline {
     /// Every method over the current segment of every axis, as (ratio,
     /// variance): the segment IV (`ivb`, what the pipeline publishes), the
     /// paper IV (no constant) and LS on the same blocks, and the EKF as the
-    /// pipeline runs it.
-    pub fn method_estimates(&self) -> BTreeMap<Method, Vec<Option<(f64, f64)>>> {
-        let mut out: BTreeMap<Method, Vec<Option<(f64, f64)>>> = BTreeMap::new();
+    /// pipeline runs it. Between flights: those of the flight that ended.
+    pub fn method_estimates(&self) -> MethodEstimates {
         let seg = self.current.as_ref();
+        if let (None, Some(ended)) = (seg, &self.ended_flight) {
+            return ended.clone();
+        }
+        let mut out = MethodEstimates::new();
         for (i, (ls, paper)) in self.tracker.other_methods().into_iter().enumerate() {
             let ivb = seg
                 .and_then(|s| s.ratio.get(i).copied().flatten())
@@ -582,30 +605,6 @@ impl Pipeline {
     }
 }
 
-/// Calibrates one drag law per axis from a flight of known mass with the
-/// pipeline's IV (paper law, or a fixed exponent).
-pub fn calibrate(
-    axes: &[&AxisSeries],
-    ts: f64,
-    mass_kg: f64,
-    gamma: f64,
-    opts: &IvOptions,
-) -> Result<Vec<DragLaw>> {
-    axes.iter()
-        .map(|a| {
-            let e: RatioEstimate = iv::estimate(&a.view(), ts, opts)?;
-            DragLaw::from_one(
-                crate::drag_law::ReferenceFlight {
-                    mass: mass_kg,
-                    a: e.a,
-                    var_a: e.var_a,
-                },
-                gamma,
-            )
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -613,30 +612,23 @@ mod tests {
     use crate::sim::{PayloadStep, Scenario, simulate};
 
     fn run_flight(payload: Option<PayloadStep>, seed: u64) -> (Vec<Output>, Pipeline) {
+        let cfg = crate::settings::defaults();
         let mut cal = Scenario::paper(0.455, seed);
         cal.pitch = true;
-        let cf = simulate(&cal);
-        let laws = calibrate(
-            &[&cf.roll, cf.pitch.as_ref().unwrap()],
-            cal.ts,
-            0.455,
-            0.0,
-            &IvOptions::bias_robust(),
-        )
-        .unwrap();
+        let ccfg = crate::settings::calibrate(&cfg, None);
+        let laws =
+            crate::calibrate::calibrate_samples("cal", 0.455, simulate(&cal).samples(), &ccfg, 0)
+                .unwrap()
+                .laws();
         let mut s = Scenario::paper(0.455, seed + 100).with_duration(60.0);
         s.pitch = true;
         s.payload = payload;
         let f = simulate(&s);
-        let p = f.pitch.as_ref().unwrap();
-        let mut pipe = Pipeline::new(PipelineConfig::new(s.ts), 2, Some(laws)).unwrap();
-        let sample = |a: &AxisSeries, k: usize| AxisSample {
-            gyro: a.gyro[k],
-            accel: a.accel[k],
-            reference: a.reference[k],
-        };
-        let out = (0..s.n)
-            .filter_map(|k| pipe.push(k as f64 * s.ts, &[sample(&f.roll, k), sample(p, k)]))
+        let mut pipe = Pipeline::new(crate::settings::pipeline(&cfg), s.ts, 2, Some(laws)).unwrap();
+        let out = f
+            .samples()
+            .iter()
+            .filter_map(|x| pipe.push(x.sensor_s, &x.axes))
             .collect();
         (out, pipe)
     }

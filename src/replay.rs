@@ -1,23 +1,26 @@
-//! The daemon's pipeline over logs, driven by log time, as fast as the
-//! machine allows: [`replay`] feeds the samples of [`read_log`] to the
-//! [`Pipeline`] exactly as the daemon does, and summarises.
+//! The daemon's estimator over logs, as fast as the machine allows:
+//! [`replay`] feeds what [`read_log`] reads to the estimator [`Driver`]
+//! exactly as the daemon feeds it live, and summarises. The driver runs on
+//! the IMU's clock (sensor time); rows, alerts, segments and changes are
+//! given in log time, with the sensor time beside where it helps.
 
 use crate::calibration::{AXES, Calibration};
-use crate::detect::Alert;
+use crate::detect::{Alert, Severity};
+use crate::driver::{Driver, DriverConfig, Event, Input};
 use crate::estimate::Method;
 pub use crate::ingest::{FlightSample, Ingest, Ingested, LogStats, ReaderConfig, read_log};
-use crate::pipeline::{Output, Pipeline, PipelineConfig};
+use crate::pipeline::{Output, Pipeline};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{self, Read};
 
-/// Replay settings: the reader's and the pipeline's (its `ts` is measured).
+/// Replay settings: the reader's and the driver's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayConfig {
     /// Logs to samples.
     pub reader: ReaderConfig,
-    /// The pipeline, with `ts` replaced by the measured period.
-    pub pipeline: PipelineConfig,
+    /// The estimator.
+    pub driver: DriverConfig,
 }
 
 /// One row of the time series (one pipeline re-solve).
@@ -47,13 +50,15 @@ pub struct Row {
     pub segment_start_s: Option<f64>,
     /// Alerts raised at this time, joined by " | ".
     pub alerts: String,
+    /// The same time on the IMU's clock (the driver's), s.
+    pub sensor_t_s: f64,
 }
 
 impl Row {
-    fn of(o: &Output, to_log: f64) -> Self {
+    fn of(o: &Output, log_t_s: f64, to_log: f64) -> Self {
         let axis = |i: usize| o.ratio.get(i).copied().flatten();
         Self {
-            t_s: o.t_s,
+            t_s: log_t_s,
             mass_kg: o.mass.map(|m| m.mass),
             mass_sd_kg: o.mass.map(|m| m.sd()),
             change_kg: o.change_kg,
@@ -70,6 +75,31 @@ impl Row {
                 .map(|a| format!("{:?}: {}", a.severity, a.text))
                 .collect::<Vec<_>>()
                 .join(" | "),
+            sensor_t_s: o.t_s,
+        }
+    }
+}
+
+/// One alert of a summary (interface.md): log time, and the IMU's clock.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AlertSummary {
+    /// Seconds since the log's first record.
+    pub t_s: f64,
+    /// The same time on the IMU's clock (the driver's), s.
+    pub sensor_t_s: f64,
+    /// How serious.
+    pub severity: Severity,
+    /// The text as published.
+    pub text: String,
+}
+
+impl AlertSummary {
+    fn of(a: &Alert, log_t_s: f64) -> Self {
+        Self {
+            t_s: log_t_s,
+            sensor_t_s: a.t_s,
+            severity: a.severity,
+            text: a.text.clone(),
         }
     }
 }
@@ -171,14 +201,14 @@ pub struct Summary {
     /// The changes decided.
     pub changes: Vec<ChangeSummary>,
     /// Every alert raised.
-    pub alerts: Vec<Alert>,
+    pub alerts: Vec<AlertSummary>,
     /// Frames.
     pub messages: MessagesSummary,
     /// Samples.
     pub samples: SamplesSummary,
 }
 
-/// Replays one log through the pipeline; `on_row` gets every re-solve.
+/// Replays one log through the driver; `on_row` gets every re-solve.
 pub fn replay<R: Read>(
     r: R,
     file: &str,
@@ -186,44 +216,33 @@ pub fn replay<R: Read>(
     calibration: Option<&Calibration>,
     mut on_row: impl FnMut(&Row),
 ) -> io::Result<Summary> {
-    let laws = calibration.map(|c| c.laws());
-    let axes = laws.as_ref().map_or(2, |l| l.len());
-    let mut pipeline: Option<Pipeline> = None;
+    let mut driver = Driver::new(cfg.driver.clone(), calibration);
     let mut alerts = Vec::new();
     let mut last: Option<Output> = None;
-    let mut setup_error = None;
-    // log time minus sensor time, for stamping (the pipeline runs on the IMU clock)
+    // log time minus sensor time of the latest sample (the driver runs on
+    // the IMU's clock; the summary speaks log time)
     let mut to_log = 0.0;
-    let stats = read_log(r, &cfg.reader, |s| {
-        if pipeline.is_none() && setup_error.is_none() {
-            let mut pc = cfg.pipeline.clone();
-            pc.ts = s.period_s;
-            match Pipeline::new(pc, axes, laws.clone()) {
-                Ok(p) => pipeline = Some(p),
-                Err(e) => setup_error = Some(e.to_string()),
+    let stats = read_log(r, &cfg.reader, |input| {
+        let log_t = match &input {
+            Input::Sample(s) => {
+                to_log = s.t_s - s.sensor_s;
+                s.t_s
             }
-        }
-        let Some(p) = pipeline.as_mut() else { return };
-        if s.new_segment {
-            p.break_segment();
-        }
-        to_log = s.t_s - s.sensor_s;
-        if let Some(mut out) = p.push(s.sensor_s, &s.axes[..axes]) {
-            // the pipeline runs on the IMU's clock; rows and alerts on log time
-            out.t_s = s.t_s;
-            for a in &mut out.alerts {
-                a.t_s = s.t_s;
+            _ => last.as_ref().map_or(0.0, |o| o.t_s + to_log),
+        };
+        for ev in driver.feed(input) {
+            if let Event::Output(out) = ev {
+                on_row(&Row::of(&out, log_t, to_log));
+                alerts.extend(out.alerts.iter().map(|a| AlertSummary::of(a, log_t)));
+                last = Some(*out);
             }
-            on_row(&Row::of(&out, to_log));
-            alerts.extend(out.alerts.iter().cloned());
-            last = Some(out);
         }
     })?;
     let outcome = Outcome {
-        pipeline: pipeline.as_ref(),
+        pipeline: driver.pipeline(),
         last: last.as_ref(),
         calibrated: calibration.is_some(),
-        setup_error,
+        setup_error: driver.setup_error().map(str::to_string),
         to_log,
     };
     Ok(summarise(file, &stats, outcome, alerts, cfg))
@@ -248,7 +267,7 @@ fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (&'static st
             format!("IMU at {hz:.1} Hz, outside {lo:.0} to {hi:.0} Hz: too slow to estimate, nothing estimated, no alert"),
         ),
         (_, _, None, _) => ("no_flight", "no armed flight with a pilot reference in the log".to_string()),
-        (_, _, Some(_), None) => ("too_short", format!("less than {:.0} s of flight", cfg.pipeline.min_window_s)),
+        (_, _, Some(_), None) => ("too_short", format!("less than {:.0} s of flight", cfg.driver.pipeline.min_window_s)),
         _ if !o.calibrated => (
             "no_calibration",
             "no calibration: the ratios a = lambda/m are reported; a mass needs one (massest calibrate)".to_string(),
@@ -321,7 +340,7 @@ fn summarise(
     file: &str,
     stats: &LogStats,
     o: Outcome<'_>,
-    alerts: Vec<Alert>,
+    alerts: Vec<AlertSummary>,
     cfg: &ReplayConfig,
 ) -> Summary {
     let (status, note) = status(stats, &o, cfg);

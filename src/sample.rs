@@ -42,6 +42,13 @@ pub struct AxisView<'a> {
 }
 
 impl AxisSeries {
+    /// Appends one sample.
+    pub fn push(&mut self, s: AxisSample) {
+        self.gyro.push(s.gyro);
+        self.accel.push(s.accel);
+        self.reference.push(s.reference);
+    }
+
     /// The whole series as a view.
     pub fn view(&self) -> AxisView<'_> {
         self.window(0, self.len())

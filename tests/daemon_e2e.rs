@@ -8,8 +8,8 @@
 
 use massest::config::Config;
 use massest::daemon::link::Conn;
-use massest::daemon::vehicle::{GCS, Sender, VEHICLE, calibration_command, fly};
 use massest::daemon::{DaemonOptions, Report, link::LinkSpec, run};
+use massest::demo::vehicle::{GCS, Sender, VEHICLE, calibration_command, fly};
 use massest::mavlink::dialect::{COMMAND_ACK_DATA, MavCmd, MavMessage, MavResult, MavType};
 use massest::mavlink::flight_log::{LogOptions, heartbeat};
 use massest::sim::{PayloadStep, Scenario};
@@ -379,5 +379,117 @@ async fn tcp_link_with_a_mavlink1_vehicle_land_action_and_outputs() {
         .await;
     let report = h.stop().await;
     assert_eq!(report.queue_drops, 0);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// GIVEN the same frames WHEN replayed from a tlog and WHEN flown live to
+/// a daemon on loopback (25x real time) THEN both make the same decisions
+/// at the same sensor times: the same alerts (severity, text, sensor time)
+/// and the same final mass, to the bit. One driver decides in both.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn replay_and_live_daemon_decide_alike() {
+    let _one = SERIAL.lock().await;
+    let dir = temp("equal");
+    let cal_path = dir.join("calibration.json");
+    let cfg = Config::embedded();
+    let mut c = Scenario::paper(0.455, 41);
+    c.pitch = true;
+    let ccfg = massest::settings::calibrate(&cfg, None);
+    let cal = massest::calibrate::calibrate_samples(
+        "cal",
+        0.455,
+        massest::sim::simulate(&c).samples(),
+        &ccfg,
+        0,
+    )
+    .unwrap();
+    cal.save(&cal_path).unwrap();
+
+    let mut s = Scenario::paper(0.455, 42).with_duration(60.0);
+    s.pitch = true;
+    s.payload = Some(STEP);
+    let opts = LogOptions {
+        ground_s: GROUND_S,
+        ..LogOptions::default()
+    };
+    let mut tlog = Vec::new();
+    massest::mavlink::flight_log::write_flight(&mut tlog, &s, &massest::sim::simulate(&s), &opts)
+        .unwrap();
+    let replayed = massest::replay::replay(
+        &tlog[..],
+        "same.tlog",
+        &massest::settings::replay(&cfg),
+        Some(&cal),
+        |_| {},
+    )
+    .unwrap();
+    assert!(
+        replayed
+            .alerts
+            .iter()
+            .any(|a| a.text.starts_with("LAND NOW")),
+        "{:?}",
+        replayed.alerts
+    );
+
+    let status = dir.join("status.json");
+    let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let addr = format!("udpout:{}", sock.local_addr().unwrap());
+    let mut h = Harness::start_with(
+        cfg.clone(),
+        LinkSpec::UdpIn(sock),
+        addr,
+        MavlinkVersion::V2,
+        &cal_path,
+        Some(status.clone()),
+    )
+    .await;
+    h.until("the daemon's heartbeat", 30, |l| {
+        l.items
+            .iter()
+            .any(|(_, m, _)| matches!(m, MavMessage::HEARTBEAT(_)))
+    })
+    .await;
+    h.fly(&s).await;
+    h.until("LAND NOW", 30, |l| {
+        texts(l).iter().any(|t| t.2.starts_with("LAND NOW"))
+    })
+    .await;
+    // the end of the flight (its disarm) decided too: wait for the last
+    // heartbeat's effect through the status file, then stop
+    let report = h.stop().await;
+    assert_eq!(report.queue_drops, 0, "{report:?}");
+    let st: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&status).unwrap()).unwrap();
+    let live: Vec<(f64, String, String)> = st["recent_alerts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| {
+            (
+                a["t_s"].as_f64().unwrap(),
+                a["severity"].as_str().unwrap().to_string(),
+                a["text"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    let replay_alerts: Vec<(f64, String, String)> = replayed
+        .alerts
+        .iter()
+        .map(|a| {
+            (
+                a.sensor_t_s,
+                serde_json::to_value(a.severity)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .to_string(),
+                a.text.clone(),
+            )
+        })
+        .collect();
+    assert_eq!(live, replay_alerts);
+    let live_mass = st["estimate"]["mass_kg"].as_f64().unwrap();
+    assert_eq!(Some(live_mass), replayed.mass_kg, "final mass");
     std::fs::remove_dir_all(&dir).ok();
 }

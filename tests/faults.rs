@@ -1,15 +1,17 @@
 //! Faults: a process killed with SIGKILL at random points while it writes
 //! calibrations leaves the old file or the new one, never a mix; a state
 //! directory that cannot be written keeps the daemon's estimator running
-//! on the calibration in memory, saying why it could not save.
+//! on the calibration in memory, saying why it could not save; a flood of
+//! samples during a calibration flight drops samples (each counted) but
+//! never the calibration's start or end, so the flight is still
+//! calibrated and saved.
 
 use massest::calibration::{AXES, AxisCalibration, Calibration, FORMAT, VERSION};
-use massest::daemon::estimator::{self, EstimatorEvent, EstimatorSetup, Work};
-use massest::daemon::queue::DropOldest;
+use massest::daemon::estimator::{self, EstimatorEvent, EstimatorSetup, NextDecision};
+use massest::daemon::mailbox::{Mailbox, Timed};
 use massest::drag_law::{DragLaw, ReferenceFlight};
-use massest::pipeline::PipelineConfig;
+use massest::driver::Input;
 use massest::replay::FlightSample;
-use massest::sample::AxisSample;
 use massest::sim::{Scenario, simulate};
 use std::process::Command;
 use std::sync::Arc;
@@ -100,60 +102,64 @@ fn sigkill_while_saving_leaves_old_or_new() {
 }
 
 fn samples(s: &Scenario) -> Vec<FlightSample> {
-    let f = simulate(s);
-    let p = f.pitch.as_ref().unwrap();
-    (0..s.n)
-        .map(|k| FlightSample {
-            t_s: k as f64 * s.ts,
-            sensor_s: k as f64 * s.ts,
-            period_s: s.ts,
-            axes: [
-                AxisSample {
-                    gyro: f.roll.gyro[k],
-                    accel: f.roll.accel[k],
-                    reference: f.roll.reference[k],
-                },
-                AxisSample {
-                    gyro: p.gyro[k],
-                    accel: p.accel[k],
-                    reference: p.reference[k],
-                },
-            ],
-            new_segment: k == 0,
-            fill: None,
-        })
-        .collect()
+    simulate(s).samples()
 }
+
+/// `samples` handed over as the session does, in batches of one second.
+fn push_flight(m: &Mailbox, samples: Vec<FlightSample>) {
+    let now = std::time::Instant::now();
+    let timed: Vec<Timed> = samples.into_iter().map(|s| (s, now)).collect();
+    for b in timed.chunks(200) {
+        m.push_samples(b.to_vec());
+    }
+}
+
+fn estimator_thread(
+    m: &Arc<Mailbox>,
+    path: &std::path::Path,
+) -> (
+    std::thread::JoinHandle<()>,
+    tokio::sync::mpsc::UnboundedReceiver<EstimatorEvent>,
+) {
+    let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+    let cfg = massest::settings::defaults();
+    let setup = EstimatorSetup {
+        driver: massest::settings::driver(&cfg),
+        calibration: None,
+        calibration_path: Some(path.to_path_buf()),
+    };
+    let (m, n) = (m.clone(), Arc::new(NextDecision::new()));
+    (
+        std::thread::spawn(move || estimator::run(m, n, tx, setup)),
+        rx,
+    )
+}
+
+fn calibration_flight() -> Scenario {
+    let mut cal = Scenario::paper(0.455, 3);
+    cal.pitch = true;
+    cal
+}
+
+const START: Input = Input::CalibrationStart {
+    mass_kg: 0.455,
+    until_disarmed: true,
+};
 
 #[test]
 fn unwritable_state_keeps_the_calibration_in_memory() {
-    let queue = Arc::new(DropOldest::new(1 << 16));
-    let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
-    let setup = EstimatorSetup {
-        pipeline: PipelineConfig::new(0.005),
-        calibrate: massest::settings::calibrate(
-            &massest::config::Config::load(None).unwrap(),
-            None,
-        ),
-        calibration: None,
-        calibration_path: Some("/proc/self/no-such-dir/calibration.json".into()),
-    };
-    let q = queue.clone();
-    let worker = std::thread::spawn(move || estimator::run(q, tx, setup));
-    let mut cal = Scenario::paper(0.455, 3);
-    cal.pitch = true;
-    queue.push(Work::Calibrate(Some(0.455)));
-    let now = std::time::Instant::now();
-    for s in samples(&cal) {
-        queue.push(Work::Sample(s, now));
-    }
-    queue.push(Work::Disarmed);
+    let mailbox = Arc::new(Mailbox::new(1 << 16));
+    let (worker, mut rx) = estimator_thread(
+        &mailbox,
+        std::path::Path::new("/proc/self/no-such-dir/calibration.json"),
+    );
+    mailbox.push_control(START);
+    push_flight(&mailbox, samples(&calibration_flight()));
+    mailbox.push_control(Input::Disarmed { unix_s: 1 });
     let mut s2 = Scenario::paper(0.455, 4).with_duration(20.0);
     s2.pitch = true;
-    for s in samples(&s2) {
-        queue.push(Work::Sample(s, now));
-    }
-    queue.push(Work::Stop);
+    push_flight(&mailbox, samples(&s2));
+    mailbox.stop();
     worker.join().unwrap();
     let mut texts = Vec::new();
     let mut masses = Vec::new();
@@ -175,5 +181,55 @@ fn unwritable_state_keeps_the_calibration_in_memory() {
         .last()
         .expect("the next flight has a mass from the calibration in memory");
     assert!((last.mass - 0.455).abs() < 4.0 * last.sd(), "{last:?}");
-    assert_eq!(queue.dropped(), 0);
+    assert_eq!(mailbox.dropped(), 0);
+}
+
+/// GIVEN a calibration flight announced, then flooded into a mailbox of
+/// 40 s of samples while the estimator is stalled (the whole 55 s flight
+/// and its disarm queued before the thread runs) WHEN the estimator runs
+/// THEN the oldest 15 s are dropped, each sample counted once, and the
+/// announcement and the disarm are not: the flight is calibrated on the
+/// 40 s left, and the file is saved.
+#[test]
+fn flooded_calibration_flight_is_still_calibrated_and_saved() {
+    let dir = std::env::temp_dir().join(format!("massest-flood-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("calibration.json");
+    let capacity = 8000;
+    let mailbox = Arc::new(Mailbox::new(capacity));
+    mailbox.push_control(START);
+    let flight = samples(&calibration_flight());
+    let n = flight.len();
+    push_flight(&mailbox, flight);
+    mailbox.push_control(Input::Disarmed {
+        unix_s: 1_765_000_000,
+    });
+    mailbox.stop();
+    assert_eq!(mailbox.dropped(), (n - capacity) as u64);
+    let (worker, mut rx) = estimator_thread(&mailbox, &path);
+    worker.join().unwrap();
+    let mut texts = Vec::new();
+    while let Ok(ev) = rx.try_recv() {
+        if let EstimatorEvent::Text(_, t) = ev {
+            texts.push(t);
+        }
+    }
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.starts_with("Calibration flight at 0.455")),
+        "{texts:?}"
+    );
+    assert!(
+        texts.iter().any(|t| t.starts_with("Calibrated")),
+        "{texts:?}"
+    );
+    let saved = Calibration::load(&path).expect("the calibration was saved");
+    assert_eq!(saved.sources[0].samples, capacity as u64);
+    assert_eq!(saved.created_unix_s, 1_765_000_000);
+    let roll = saved.axes["roll"].law;
+    let truth = calibration_flight().lambda1 / 0.455;
+    let a = roll.ratio_at(0.455);
+    assert!((a - truth).abs() < 0.1 * truth, "{a} vs {truth}");
+    std::fs::remove_dir_all(&dir).ok();
 }

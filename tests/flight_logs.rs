@@ -2,14 +2,13 @@
 //! of the flight-log issue, each asserting the counts and that damaged
 //! data raises no alert.
 
-use massest::calibrate::{CalibrateConfig, calibrate};
+use massest::calibrate::CalibrateConfig;
 use massest::calibration::Calibration;
-use massest::estimate::iv::IvOptions;
 use massest::mavlink::dialect::MavMessage;
 use massest::mavlink::flight_log::{LogOptions, write_flight};
 use massest::mavlink::tlog::TlogReader;
-use massest::pipeline::PipelineConfig;
-use massest::replay::{ReaderConfig, ReplayConfig, Summary, replay};
+use massest::replay::{ReplayConfig, Summary, replay};
+use massest::settings;
 use massest::sim::{PayloadStep, Scenario, simulate};
 use mavlink::{MavlinkVersion, Message};
 
@@ -36,21 +35,20 @@ fn log(
 }
 
 fn cal_cfg(gamma: Option<f64>) -> CalibrateConfig {
-    CalibrateConfig {
-        reader: ReaderConfig::default(),
-        iv: IvOptions::bias_robust(),
-        min_segment_s: 10.0,
-        drag_exponent: gamma,
-        default_drag_exponent: 0.0,
-        max_rel_sd: 0.1,
-    }
+    settings::calibrate(&settings::defaults(), gamma)
 }
 
 fn replay_cfg() -> ReplayConfig {
-    ReplayConfig {
-        reader: ReaderConfig::default(),
-        pipeline: PipelineConfig::new(0.005),
-    }
+    settings::replay(&settings::defaults())
+}
+
+/// Calibrates from tlogs in memory through the driver, as the CLI does.
+fn calibrate(
+    flights: Vec<(String, f64, &[u8])>,
+    cfg: &CalibrateConfig,
+    now: u64,
+) -> Result<Calibration, massest::calibrate::CalibrateError> {
+    massest::calibrate::calibrate(flights, cfg, &settings::driver(&settings::defaults()), now)
 }
 
 fn run(bytes: &[u8], cal: Option<&Calibration>) -> Summary {

@@ -1,19 +1,20 @@
-//! The bad-input corpus (src/corpus.rs), every case both ways: replayed as
+//! The bad-input corpus (tests/support/corpus.rs), every case both ways: replayed as
 //! a tlog, and sent as UDP datagrams to a running daemon. For every case:
 //! no panic, no payload or land-now alert from the bad data, the rejects
 //! counted by reason, and the good data after the bad used again.
 
-use massest::calibrate::{CalibrateConfig, calibrate};
+mod support;
+
+use massest::calibrate::calibrate;
 use massest::calibration::Calibration;
 use massest::config::Config;
-use massest::corpus::{Case, cases, tlog};
 use massest::daemon::{DaemonOptions, link::LinkSpec, run};
-use massest::estimate::iv::IvOptions;
 use massest::mavlink::flight_log::{LogOptions, write_flight};
-use massest::pipeline::PipelineConfig;
-use massest::replay::{ReaderConfig, ReplayConfig, Summary, replay};
+use massest::replay::{Summary, replay};
+use massest::settings;
 use massest::sim::{Scenario, simulate};
 use std::time::Duration;
+use support::corpus::{Case, cases, tlog};
 
 fn calibration() -> Calibration {
     let mut s = Scenario::paper(0.455, 77);
@@ -21,22 +22,19 @@ fn calibration() -> Calibration {
     let f = simulate(&s);
     let mut log = Vec::new();
     write_flight(&mut log, &s, &f, &LogOptions::default()).unwrap();
-    let cfg = CalibrateConfig {
-        reader: ReaderConfig::default(),
-        iv: IvOptions::bias_robust(),
-        min_segment_s: 10.0,
-        drag_exponent: None,
-        default_drag_exponent: 0.0,
-        max_rel_sd: 0.1,
-    };
-    calibrate(vec![("ref".into(), 0.455, &log[..])], &cfg, 0).unwrap()
+    let d = settings::defaults();
+    let cfg = settings::calibrate(&d, None);
+    calibrate(
+        vec![("ref".into(), 0.455, &log[..])],
+        &cfg,
+        &settings::driver(&d),
+        0,
+    )
+    .unwrap()
 }
 
 fn replay_case(c: &Case, cal: &Calibration) -> Summary {
-    let cfg = ReplayConfig {
-        reader: ReaderConfig::default(),
-        pipeline: PipelineConfig::new(0.005),
-    };
+    let cfg = settings::replay(&settings::defaults());
     replay(&tlog(c)[..], c.name, &cfg, Some(cal), |_| {}).unwrap()
 }
 

@@ -7,20 +7,25 @@
 //! (docs/results.md): e.g. LAND NOW after +127 g at a median of 12 s,
 //! worst 38 s over 20 flights.
 
+use massest::calibrate::calibrate_samples;
 use massest::detect::Severity;
 use massest::drag_law::DragLaw;
-use massest::estimate::iv::IvOptions;
-use massest::pipeline::{Output, Pipeline, PipelineConfig, calibrate};
+use massest::pipeline::{Output, Pipeline, PipelineConfig};
 use massest::sample::{AxisSample, AxisSeries};
+use massest::settings;
 use massest::sim::{Flight, Mismatch, PayloadStep, Scenario, simulate};
+
+/// The paper scenario's sample time, s.
+const TS: f64 = 0.005;
 
 fn laws(pitch: bool, mismatch: Mismatch) -> Vec<DragLaw> {
     let mut s = Scenario::paper(0.455, 900).with_duration(90.0);
     s.pitch = pitch;
     s.mismatch = mismatch;
-    let f = simulate(&s);
-    let axes: Vec<&AxisSeries> = std::iter::once(&f.roll).chain(f.pitch.as_ref()).collect();
-    calibrate(&axes, s.ts, 0.455, 0.0, &IvOptions::bias_robust()).unwrap()
+    let cfg = settings::calibrate(&settings::defaults(), None);
+    calibrate_samples("cal", 0.455, simulate(&s).samples(), &cfg, 0)
+        .unwrap()
+        .laws()
 }
 
 fn fly(pipe: &mut Pipeline, f: &Flight, t0: f64) -> Vec<Output> {
@@ -46,7 +51,7 @@ fn flight(mass: f64, seconds: f64, seed: u64, pitch: bool, payload: Option<Paylo
 }
 
 fn config() -> PipelineConfig {
-    let mut c = PipelineConfig::new(0.005);
+    let mut c = settings::pipeline(&settings::defaults());
     c.detector.payload_step_kg = 0.04;
     c
 }
@@ -64,7 +69,7 @@ fn first(out: &[Output], sev: Severity) -> Option<f64> {
 /// The mass's sd keeps the calibration flight's share.
 #[test]
 fn unchanged_long_flight_is_quiet_and_grows_precise() {
-    let mut pipe = Pipeline::new(config(), 1, Some(laws(false, Mismatch::default()))).unwrap();
+    let mut pipe = Pipeline::new(config(), TS, 1, Some(laws(false, Mismatch::default()))).unwrap();
     let out = fly(&mut pipe, &flight(0.455, 600.0, 5101, false, None), 0.0);
     assert!(first(&out, Severity::Warning).is_none() && first(&out, Severity::Critical).is_none());
     assert!(pipe.changes().is_empty());
@@ -91,7 +96,8 @@ fn pick_up_is_found_at_its_time_and_lands() {
             at_s: 45.0,
             kg: 0.127,
         };
-        let mut pipe = Pipeline::new(config(), 1, Some(laws(false, Mismatch::default()))).unwrap();
+        let mut pipe =
+            Pipeline::new(config(), TS, 1, Some(laws(false, Mismatch::default()))).unwrap();
         let out = fly(
             &mut pipe,
             &flight(0.455, 90.0, seed, false, Some(step)),
@@ -131,7 +137,7 @@ fn small_pick_up_on_two_axes_is_warned() {
         at_s: 45.0,
         kg: 0.055,
     };
-    let mut pipe = Pipeline::new(config(), 2, Some(laws(true, Mismatch::default()))).unwrap();
+    let mut pipe = Pipeline::new(config(), TS, 2, Some(laws(true, Mismatch::default()))).unwrap();
     let out = fly(&mut pipe, &flight(0.455, 90.0, 4, true, Some(step)), 0.0);
     let w = first(&out, Severity::Warning).expect("a payload warning");
     assert!((45.0..=70.0).contains(&w), "warned at {w}");
@@ -146,7 +152,7 @@ fn small_pick_up_on_two_axes_is_warned() {
 /// first's and the pick-up on the ground is reported at take-off.
 #[test]
 fn payload_picked_up_on_the_ground_is_reported_at_take_off() {
-    let mut pipe = Pipeline::new(config(), 1, Some(laws(false, Mismatch::default()))).unwrap();
+    let mut pipe = Pipeline::new(config(), TS, 1, Some(laws(false, Mismatch::default()))).unwrap();
     fly(&mut pipe, &flight(0.455, 60.0, 11, false, None), 0.0);
     pipe.break_segment();
     let out = fly(&mut pipe, &flight(0.582, 60.0, 12, false, None), 100.0);
@@ -170,7 +176,7 @@ fn mismatched_vehicle_raises_nothing_and_states_an_honest_sd() {
     for seed in [21, 22, 23, 24] {
         let mut s = Scenario::paper(0.455, seed).with_duration(90.0);
         s.mismatch = mm;
-        let mut pipe = Pipeline::new(config(), 1, Some(laws.clone())).unwrap();
+        let mut pipe = Pipeline::new(config(), TS, 1, Some(laws.clone())).unwrap();
         let out = fly(&mut pipe, &simulate(&s), 0.0);
         assert!(first(&out, Severity::Warning).is_none(), "seed {seed}");
         let m = out.last().unwrap().mass.unwrap();
@@ -184,7 +190,7 @@ fn mismatched_vehicle_raises_nothing_and_states_an_honest_sd() {
 fn the_segment_is_capped() {
     let mut c = config();
     c.max_segment_s = 60.0;
-    let mut pipe = Pipeline::new(c, 1, Some(laws(false, Mismatch::default()))).unwrap();
+    let mut pipe = Pipeline::new(c, TS, 1, Some(laws(false, Mismatch::default()))).unwrap();
     let out = fly(&mut pipe, &flight(0.455, 200.0, 31, false, None), 0.0);
     let last = out.last().unwrap();
     let span = last.t_s - last.segment_start_s.unwrap();

@@ -6,8 +6,8 @@
 
 use massest::config::Config;
 use massest::daemon::link::Conn;
-use massest::daemon::vehicle::{GCS, Sender, VEHICLE, calibration_command};
 use massest::daemon::{DaemonError, DaemonOptions, link::LinkSpec, run};
+use massest::demo::vehicle::{GCS, Sender, VEHICLE, calibration_command};
 use massest::mavlink::dialect::{MavCmd, MavMessage, MavResult};
 use massest::mavlink::flight_log::heartbeat;
 use mavlink::{AsyncMavConnection, SigningConfig};

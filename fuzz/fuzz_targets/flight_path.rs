@@ -10,7 +10,8 @@ use massest::mavlink::dialect::{
     HEARTBEAT_DATA, HIGHRES_IMU_DATA, MavAutopilot, MavMessage, MavModeFlag, MavType, RAW_IMU_DATA, RC_CHANNELS_DATA,
 };
 use massest::pipeline::{Pipeline, PipelineConfig};
-use massest::replay::{Ingest, Ingested, ReaderConfig};
+use massest::replay::{Ingest, Ingested};
+use massest::settings;
 
 fn f32_of(b: &[u8]) -> f32 {
     f32::from_le_bytes([b[0], b[1], b[2], b[3]])
@@ -18,7 +19,8 @@ fn f32_of(b: &[u8]) -> f32 {
 
 fuzz_target!(|data: &[u8]| {
     let law = DragLaw::from_one(ReferenceFlight { mass: 0.455, a: 0.79, var_a: 1e-4 }, 0.0).unwrap();
-    let mut ingest = Ingest::new(ReaderConfig::default());
+    let defaults = settings::defaults();
+    let mut ingest = Ingest::new(settings::reader(&defaults));
     let mut pipe: Option<Pipeline> = None;
     let mut t_us: u64 = 0;
     for chunk in data.chunks_exact(16) {
@@ -62,11 +64,11 @@ fuzz_target!(|data: &[u8]| {
             let p = pipe.get_or_insert_with(|| {
                 // the shortest settings the segment estimator takes: half-second
                 // blocks, first estimate after 4 s, scan over 5 s
-                let mut c = PipelineConfig::new(s.period_s);
+                let mut c: PipelineConfig = settings::pipeline(&defaults);
                 c.min_window_s = 4.0;
                 c.window_s = 5.0;
                 c.solve_every_s = 0.5;
-                Pipeline::new(c, 2, Some(vec![law, law])).unwrap()
+                Pipeline::new(c, s.period_s, 2, Some(vec![law, law])).unwrap()
             });
             if s.new_segment {
                 p.break_segment();

@@ -42,8 +42,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if a.flights.is_empty() {
         return Err(UsageError("at least one --flight FILE.tlog:KG".into()).into());
     }
-    if let Some(g) = a.drag_exponent.filter(|g| !(-1.0..0.95).contains(g)) {
-        return Err(UsageError(format!("--drag-exponent {g}: must be in [-1, 0.95)")).into());
+    if let Some(g) = a
+        .drag_exponent
+        .filter(|g| massest::drag_law::check_gamma(*g).is_err())
+    {
+        return Err(UsageError(format!(
+            "--drag-exponent {g}: must be in {}",
+            massest::drag_law::GAMMA_RANGE
+        ))
+        .into());
     }
     let mut flights = Vec::new();
     for spec in &a.flights {
@@ -55,12 +62,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
-    let cal = calibrate(flights, &settings::calibrate(&cfg, a.drag_exponent), now).map_err(
-        |e| match e {
+    let ccfg = settings::calibrate(&cfg, a.drag_exponent);
+    let cal =
+        calibrate(flights, &ccfg, &massest::settings::driver(&cfg), now).map_err(|e| match e {
             CalibrateError::Io { .. } => anyhow::Error::new(e),
             other => anyhow::anyhow!("calibration failed: {other}"),
-        },
-    )?;
+        })?;
     cal.save(&a.out)
         .with_context(|| format!("writing {}", a.out.display()))?;
     println!("calibration written to {}", a.out.display());

@@ -44,10 +44,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             UsageError(format!("--gyro-bias {} outside [-1, 1] rad/s", a.gyro_bias)).into(),
         );
     }
-    if !(-1.0..0.95).contains(&a.drag_exponent) {
+    if massest::drag_law::check_gamma(a.drag_exponent).is_err() {
         return Err(UsageError(format!(
-            "--drag-exponent {} outside [-1, 0.95)",
-            a.drag_exponent
+            "--drag-exponent {} outside {}",
+            a.drag_exponent,
+            massest::drag_law::GAMMA_RANGE
         ))
         .into());
     }

@@ -1,7 +1,6 @@
 //! Command-line definitions and dispatch.
 
 mod calibrate;
-mod corpus;
 mod demo;
 mod mc;
 mod plot;
@@ -9,7 +8,6 @@ mod replay;
 mod run;
 mod settings;
 mod simulate;
-mod vehicle;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
@@ -39,12 +37,6 @@ pub enum Axes {
 enum Command {
     /// The daemon: talks MAVLink to a vehicle or SITL, estimates, publishes.
     Run(run::Args),
-    /// Writes the bad-input corpus (tlogs and datagram files).
-    #[command(hide = true)]
-    Corpus(corpus::Args),
-    /// A simulated vehicle on a real link (to try an installation).
-    #[command(hide = true)]
-    Vehicle(vehicle::Args),
     /// The paper's Monte Carlo: Tables III to VI for every method.
     Mc(mc::Args),
     /// Writes a simulated flight (the paper scenario) as a tlog, truth in FILE.tlog.json.
@@ -75,8 +67,6 @@ impl Cli {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Run(a) => run::run(a),
-        Command::Corpus(a) => corpus::run(a),
-        Command::Vehicle(a) => vehicle::run(a),
         Command::Mc(a) => mc::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Calibrate(a) => calibrate::run(a),

@@ -82,10 +82,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             a.ground_s
         )));
     }
-    if !(-1.0..0.95).contains(&a.drag_exponent) {
+    if massest::drag_law::check_gamma(a.drag_exponent).is_err() {
         return Err(usage(format!(
-            "--drag-exponent {}: must be in [-1, 0.95)",
-            a.drag_exponent
+            "--drag-exponent {}: must be in {}",
+            a.drag_exponent,
+            massest::drag_law::GAMMA_RANGE
         )));
     }
     let version = match a.mavlink {

@@ -1,36 +1,23 @@
-//! The estimator thread: the pipeline per sample, calibration flights,
-//! events out. It owns everything slow, so that the receive loop never
-//! waits on estimation.
+//! The estimator thread: the [`Driver`] fed from the mailbox, its events
+//! out to the session, calibrations saved. It wakes once per batch (the
+//! session hands samples over once per decision, about once a second) and
+//! for control inputs, so the receive loop never waits on estimation.
 
-use super::queue::DropOldest;
-use crate::calibrate::{CalibrateConfig, calibrate_captured};
+use super::mailbox::{Mailbox, Work};
 use crate::calibration::Calibration;
 use crate::detect::Severity;
-use crate::ingest::FlightSample;
-use crate::pipeline::{Output, Pipeline, PipelineConfig};
-use crate::sample::AxisSeries;
+use crate::driver::{Driver, DriverConfig, Event, Input};
+use crate::pipeline::Output;
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc::UnboundedSender;
 
-/// Work for the estimator.
-#[derive(Debug, Clone)]
-pub enum Work {
-    /// A gated flight sample and when it arrived.
-    Sample(FlightSample, Instant),
-    /// The vehicle disarmed: a flight ended.
-    Disarmed,
-    /// A calibration flight at this mass is coming (None cancels).
-    Calibrate(Option<f64>),
-    /// Stop the thread.
-    Stop,
-}
-
-/// What the estimator tells the daemon.
+/// What the estimator tells the session.
 #[derive(Debug, Clone)]
 pub enum EstimatorEvent {
-    /// A re-solve, and when the sample that triggered it arrived.
+    /// A re-solve, and when the sample that closed its block arrived.
     Output(Box<Output>, Instant),
     /// A status text to publish.
     Text(Severity, String),
@@ -39,147 +26,94 @@ pub enum EstimatorEvent {
 /// The estimator's settings.
 #[derive(Debug, Clone)]
 pub struct EstimatorSetup {
-    /// The pipeline (its `ts` is measured).
-    pub pipeline: PipelineConfig,
-    /// Calibration flights.
-    pub calibrate: CalibrateConfig,
+    /// The driver.
+    pub driver: DriverConfig,
     /// The calibration in use at start.
     pub calibration: Option<Calibration>,
     /// Where calibration flights are saved.
     pub calibration_path: Option<PathBuf>,
 }
 
-struct Capture {
-    mass: f64,
-    segments: Vec<[AxisSeries; 2]>,
-    period: f64,
+/// The sensor time of the next decision, shared with the session so that
+/// it hands the samples over when a block is due (NaN: at once).
+#[derive(Debug)]
+pub struct NextDecision(AtomicU64);
+
+impl NextDecision {
+    /// Unknown yet: hand over at once.
+    pub fn new() -> Self {
+        Self(AtomicU64::new(f64::NAN.to_bits()))
+    }
+
+    /// The time, s (None: unknown).
+    pub fn get(&self) -> Option<f64> {
+        Some(f64::from_bits(self.0.load(Ordering::Acquire))).filter(|t| t.is_finite())
+    }
+
+    fn set(&self, t: Option<f64>) {
+        self.0
+            .store(t.unwrap_or(f64::NAN).to_bits(), Ordering::Release);
+    }
+}
+
+impl Default for NextDecision {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 /// Runs until [`Work::Stop`].
 pub fn run(
-    queue: Arc<DropOldest<Work>>,
+    mailbox: Arc<Mailbox>,
+    next: Arc<NextDecision>,
     events: UnboundedSender<EstimatorEvent>,
     setup: EstimatorSetup,
 ) {
-    let mut laws = setup.calibration.as_ref().map(|c| c.laws());
-    let mut pipeline: Option<Pipeline> = None;
-    let mut capture: Option<Capture> = None;
-    let say = |sev: Severity, text: String| {
-        let _ = events.send(EstimatorEvent::Text(sev, text));
+    let mut driver = Driver::new(setup.driver.clone(), setup.calibration.as_ref());
+    let send = |e: EstimatorEvent| {
+        let _ = events.send(e);
     };
     loop {
-        let Some(work) = queue.pop(Duration::from_millis(200)) else {
+        let Some(work) = mailbox.pop(Duration::from_secs(5)) else {
             continue;
         };
         match work {
             Work::Stop => break,
-            Work::Sample(s, arrived) => {
-                if let Some(c) = capture.as_mut() {
-                    if s.new_segment || c.segments.is_empty() {
-                        c.segments.push(Default::default());
-                    }
-                    if let Some(seg) = c.segments.last_mut() {
-                        for (series, a) in seg.iter_mut().zip(&s.axes) {
-                            series.gyro.push(a.gyro);
-                            series.accel.push(a.accel);
-                            series.reference.push(a.reference);
-                        }
-                    }
-                    c.period = s.period_s;
-                }
-                if pipeline.is_none() {
-                    let mut pc = setup.pipeline.clone();
-                    pc.ts = s.period_s;
-                    let axes = laws.as_ref().map_or(2, |l| l.len());
-                    match Pipeline::new(pc, axes, laws.clone()) {
-                        Ok(p) => pipeline = Some(p),
-                        Err(e) => {
-                            tracing::error!("pipeline: {e}");
-                            continue;
-                        }
-                    }
-                }
-                let Some(p) = pipeline.as_mut() else { continue };
-                if s.new_segment {
-                    p.break_segment();
-                }
-                let n = laws.as_ref().map_or(2, |l| l.len());
-                if let Some(out) = p.push(s.sensor_s, &s.axes[..n]) {
-                    let _ = events.send(EstimatorEvent::Output(Box::new(out), arrived));
-                }
-            }
-            Work::Disarmed => {
-                if let Some(p) = pipeline.as_mut() {
-                    p.break_segment();
-                }
-                if let Some(c) = capture.take() {
-                    match finish_calibration(&c, &setup) {
-                        Ok((cal, saved)) => {
-                            let roll = &cal.axes["roll"];
-                            say(
-                                Severity::Info,
-                                format!(
-                                    "Calibrated: lambda {:.3} N s/m at {:.3} kg",
-                                    roll.lambda_ns_m, c.mass
-                                ),
-                            );
-                            if let Err(e) = saved {
-                                tracing::warn!("calibration kept in memory, not saved: {e}");
-                                say(
-                                    Severity::Warning,
-                                    "Calibration not saved: see the log".into(),
-                                );
-                            }
-                            laws = Some(cal.laws());
-                            pipeline = None;
-                        }
-                        Err(e) => {
-                            tracing::warn!("calibration flight failed: {e}");
-                            say(Severity::Warning, format!("Calibration failed: {e}"));
-                        }
+            Work::Samples(batch) => {
+                for (s, arrived) in batch {
+                    for ev in driver.feed(Input::Sample(s)) {
+                        handle(ev, arrived, &setup, &send);
                     }
                 }
             }
-            Work::Calibrate(Some(kg)) => {
-                capture = Some(Capture {
-                    mass: kg,
-                    segments: Vec::new(),
-                    period: setup.pipeline.ts,
-                });
-                say(
-                    Severity::Info,
-                    format!("Calibration flight at {kg:.3} kg: fly it"),
-                );
+            Work::Control(input) => {
+                for ev in driver.feed(input) {
+                    handle(ev, Instant::now(), &setup, &send);
+                }
             }
-            Work::Calibrate(None) => {
-                if capture.take().is_some() {
-                    say(Severity::Info, "Calibration flight cancelled".into());
+        }
+        next.set(driver.next_decision_s());
+    }
+}
+
+fn handle(ev: Event, arrived: Instant, setup: &EstimatorSetup, send: &impl Fn(EstimatorEvent)) {
+    match ev {
+        Event::Output(out) => send(EstimatorEvent::Output(out, arrived)),
+        Event::Text(sev, text) => send(EstimatorEvent::Text(sev, text)),
+        Event::Calibrated(cal) => {
+            let Some(path) = &setup.calibration_path else {
+                return;
+            };
+            match cal.save(path) {
+                Ok(()) => tracing::info!(path = %path.display(), "calibration saved"),
+                Err(e) => {
+                    tracing::warn!("calibration kept in memory, not saved: {e}");
+                    send(EstimatorEvent::Text(
+                        Severity::Warning,
+                        "Calibration not saved: see the log".into(),
+                    ));
                 }
             }
         }
     }
-}
-
-/// The calibration from a captured flight, and whether saving it worked.
-fn finish_calibration(
-    c: &Capture,
-    setup: &EstimatorSetup,
-) -> Result<(Calibration, Result<(), String>), String> {
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    let cal = calibrate_captured(
-        "calibration flight",
-        c.mass,
-        &c.segments,
-        c.period,
-        &setup.calibrate,
-        now,
-    )
-    .map_err(|e| e.to_string())?;
-    let saved = match &setup.calibration_path {
-        Some(p) => cal.save(p).map_err(|e| e.to_string()),
-        None => Ok(()),
-    };
-    Ok((cal, saved))
 }

@@ -2,7 +2,10 @@
 //!
 //! One receive task per link forwards frames to a session loop that
 //! decodes and gates them (cheap) and hands flight samples to the
-//! estimator thread through a drop-oldest queue; the loop also publishes:
+//! estimator thread in batches, once per decision (about once a second),
+//! through a mailbox that may drop samples but never a control input
+//! ([`mailbox`]); the thread runs the same [`crate::driver::Driver`] as a
+//! replay. The loop also publishes:
 //! HEARTBEAT at 1 Hz as an onboard controller, NAMED_VALUE_FLOAT (MASS,
 //! MASS_SD, DMASS, MASS_EKF) at 2 Hz, STATUSTEXT for every alert, and
 //! SET_MESSAGE_INTERVAL requests at start and after a link loss, checking
@@ -13,7 +16,8 @@
 
 pub mod estimator;
 pub mod link;
-pub mod queue;
+pub mod mailbox;
+pub mod publisher;
 mod session;
 pub mod signing;
 pub mod status;
@@ -23,14 +27,14 @@ use crate::calibration::Calibration;
 use crate::config::Config;
 use crate::detect::Severity;
 use crate::ingest::Ingest;
-use crate::pipeline::Output;
 use crate::settings;
-use estimator::{EstimatorSetup, Work};
+use estimator::{EstimatorSetup, NextDecision};
 use link::{Link, LinkSpec};
-use queue::DropOldest;
-use session::{Ended, session, write_status};
+use mailbox::Mailbox;
+use publisher::Publisher;
+use session::{Ended, Session};
 use signing::Signer;
-use status::Status;
+use status::{Status, StatusFile};
 use std::future::Future;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -50,6 +54,9 @@ pub enum DaemonError {
         /// The cause.
         source: std::io::Error,
     },
+    /// The estimator thread could not be started.
+    #[error("starting the estimator thread: {0}")]
+    Thread(std::io::Error),
     /// The signing key is unusable.
     #[error("signing key {path}: {reason}")]
     Signing {
@@ -88,38 +95,6 @@ pub struct Report {
     pub alerts: u64,
 }
 
-/// The message ids massest asks the autopilot for.
-const RAW_IMU: u32 = 27;
-const HIGHRES_IMU: u32 = 105;
-const RC_CHANNELS: u32 = 65;
-
-/// The session loop's state (kept across reconnects).
-struct State {
-    cfg: Config,
-    ingest: Ingest,
-    queue: Arc<DropOldest<Work>>,
-    status: Status,
-    vehicle: Option<(u8, u8)>,
-    px4: bool,
-    last_vehicle: Option<Instant>,
-    link_up: bool,
-    last_imu: Option<Instant>,
-    stale: bool,
-    latest: Option<Output>,
-    seq: u8,
-    started: Instant,
-    next_heartbeat: Instant,
-    next_values: Instant,
-    next_status: Instant,
-    next_log: Instant,
-    pending_texts: Vec<(Severity, String)>,
-    land_sent: bool,
-    report: Report,
-    status_file: Option<PathBuf>,
-    notify: bool,
-    signer: Option<Signer>,
-}
-
 /// Runs the daemon until `shutdown` resolves.
 pub async fn run(
     opts: DaemonOptions,
@@ -127,84 +102,51 @@ pub async fn run(
 ) -> Result<Report, DaemonError> {
     let cfg = opts.config.clone();
     let signer = signer(&cfg)?;
-    let calibration = opts
-        .calibration_path
-        .as_ref()
-        .and_then(|p| match Calibration::load(p) {
-            Ok(c) => {
-                tracing::info!(path = %p.display(), "calibration loaded");
-                Some(c)
-            }
-            Err(e) => {
-                tracing::warn!("no calibration loaded: {e}");
-                None
-            }
-        });
-    let queue = Arc::new(DropOldest::new(cfg.daemon.queue_capacity as usize));
+    let calibration = load_calibration(opts.calibration_path.as_deref());
+    let mailbox = Arc::new(Mailbox::new(cfg.daemon.queue_capacity as usize));
+    let next_decision = Arc::new(NextDecision::new());
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel();
     let setup = EstimatorSetup {
-        pipeline: settings::pipeline(&cfg, 0.005),
-        calibrate: settings::calibrate(&cfg, None),
+        driver: settings::driver(&cfg),
         calibration: calibration.clone(),
         calibration_path: opts.calibration_path.clone(),
     };
-    let q = queue.clone();
+    let (m, n) = (mailbox.clone(), next_decision.clone());
     let worker = std::thread::Builder::new()
         .name("massest-estimator".into())
-        .spawn(move || estimator::run(q, ev_tx, setup))
-        .map_err(|source| DaemonError::Link {
-            link: "estimator thread".into(),
-            source,
-        })?;
-    let now = Instant::now();
-    let mut state = State {
-        ingest: Ingest::new(settings::reader(&cfg)),
-        queue: queue.clone(),
-        status: Status::new(calibration.is_some()),
-        vehicle: None,
-        px4: false,
-        last_vehicle: None,
-        link_up: false,
-        last_imu: None,
-        stale: false,
-        latest: None,
-        seq: 0,
-        started: now,
-        next_heartbeat: now,
-        next_values: now,
-        next_status: now,
-        next_log: now + Duration::from_secs_f64(cfg.daemon.log_interval_s),
-        pending_texts: Vec::new(),
-        land_sent: false,
-        report: Report::default(),
-        status_file: opts.status_file.clone(),
-        notify: opts.notify_systemd,
-        signer,
-        cfg,
-    };
+        .spawn(move || estimator::run(m, n, ev_tx, setup))
+        .map_err(DaemonError::Thread)?;
     let mut outputs = Vec::new();
-    for o in &state.cfg.link.outputs {
+    for o in &cfg.link.outputs {
         match Link::new(LinkSpec::Address(o.clone())).open().await {
             Ok(c) => outputs.push(c),
             Err(source) => {
                 return Err(DaemonError::Link {
-                    link: o.clone(),
+                    link: format!("output {o}"),
                     source,
                 });
             }
         }
     }
-    let name = match &opts.link {
-        LinkSpec::Address(a) => a.clone(),
-        LinkSpec::UdpIn(s) => format!(
-            "udpin:{}",
-            s.local_addr().map(|a| a.to_string()).unwrap_or_default()
-        ),
-        LinkSpec::TcpIn(l) => format!(
-            "tcpin:{}",
-            l.local_addr().map(|a| a.to_string()).unwrap_or_default()
-        ),
-    };
+    let publisher = Publisher::new(cfg.daemon.component_id, outputs, signer, Instant::now());
+    let mut session = Session::new(
+        cfg.clone(),
+        Ingest::new(settings::reader(&cfg)),
+        mailbox.clone(),
+        next_decision,
+        publisher,
+        Status::new(calibration.is_some()),
+        opts.status_file.clone().map(StatusFile::new),
+        opts.notify_systemd,
+    );
+    if calibration.is_none() {
+        // said once the vehicle is known (interface.md)
+        session
+            .publisher
+            .text(None, Severity::Info, "massest: not calibrated".into())
+            .await;
+    }
+    let name = link_name(&opts.link);
     let mut link = Link::new(opts.link);
     tokio::pin!(shutdown);
     let mut first = true;
@@ -225,26 +167,54 @@ pub async fn run(
         };
         if first {
             tracing::info!(link = %name, "massest running");
-            if state.notify {
+            if session.notify {
                 let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
             }
             first = false;
         }
-        let ended = session(&conn, &outputs, &mut state, &mut ev_rx, &mut shutdown).await;
-        state.link_up = false;
+        let ended = session.run(&conn, &mut ev_rx, &mut shutdown).await;
         if ended == Ended::Shutdown || !link.reconnects() {
             break;
         }
         tracing::warn!(link = %name, "link closed; reconnecting");
     }
-    if state.notify {
+    if session.notify {
         let _ = sd_notify::notify(&[sd_notify::NotifyState::Stopping]);
     }
-    queue.push(Work::Stop);
+    mailbox.stop();
     let _ = tokio::task::spawn_blocking(move || worker.join()).await;
-    state.report.queue_drops = queue.dropped();
-    write_status(&mut state);
-    Ok(state.report)
+    while let Ok(ev) = ev_rx.try_recv() {
+        session.record_late(ev);
+    }
+    session.report.queue_drops = mailbox.dropped();
+    session.write_status();
+    Ok(session.report.clone())
+}
+
+/// The calibration at `path`, if it loads (a missing or bad one is said
+/// and the daemon runs uncalibrated).
+fn load_calibration(path: Option<&std::path::Path>) -> Option<Calibration> {
+    let p = path?;
+    match Calibration::load(p) {
+        Ok(c) => {
+            tracing::info!(path = %p.display(), "calibration loaded");
+            Some(c)
+        }
+        Err(e) => {
+            tracing::warn!("no calibration loaded: {e}");
+            None
+        }
+    }
+}
+
+fn link_name(spec: &LinkSpec) -> String {
+    let local =
+        |a: std::io::Result<std::net::SocketAddr>| a.map(|a| a.to_string()).unwrap_or_default();
+    match spec {
+        LinkSpec::Address(a) => a.clone(),
+        LinkSpec::UdpIn(s) => format!("udpin:{}", local(s.local_addr())),
+        LinkSpec::TcpIn(l) => format!("tcpin:{}", local(l.local_addr())),
+    }
 }
 
 /// The signer from `[signing]`: the key file must hold 32 bytes and must

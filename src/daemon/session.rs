@@ -1,21 +1,38 @@
-//! One link session: frames in (signature check, decode, ingest, queue),
-//! estimator events out (alerts at once), and the periodic work
-//! (heartbeat, values at 2 Hz, stream requests, link and IMU watchdogs,
-//! status file, the counters line).
+//! The session loop: frames in (signature check, decode, ingest, a batch
+//! of samples for the estimator), estimator events out (alerts at once),
+//! and the periodic work (heartbeat, values at 2 Hz, stream requests, link
+//! and IMU watchdogs, status file, the counters line). Its parts each have
+//! one job: [`VehicleState`], [`Publisher`], [`Status`] and the mailbox.
 
-use super::estimator::{EstimatorEvent, Work};
+use super::Report;
+use super::estimator::{EstimatorEvent, NextDecision};
 use super::link::{self, Conn, Received};
+use super::mailbox::{Mailbox, Timed};
+use super::publisher::Publisher;
 use super::signing::Verdict;
-use super::{HIGHRES_IMU, RAW_IMU, RC_CHANNELS, State};
-use crate::config::LandAction;
+use super::status::{Status, StatusFile};
+use super::vehicle::VehicleState;
+use crate::config::{Config, ImuSource, LandAction};
 use crate::detect::Severity;
-use crate::ingest::Ingested;
-use crate::mavlink::dialect::{MavAutopilot, MavCmd, MavMessage, MavResult};
+use crate::driver::Input;
+use crate::ingest::{Ingest, Ingested};
+use crate::mavlink::dialect::{
+    HIGHRES_IMU_DATA, MavCmd, MavMessage, MavResult, RAW_IMU_DATA, RC_CHANNELS_DATA,
+    SCALED_IMU_DATA, SCALED_IMU2_DATA, SCALED_IMU3_DATA,
+};
 use crate::mavlink::encode;
+use ::mavlink::MessageData;
 use std::future::Future;
+use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::mpsc;
 use tokio::time::Instant;
+
+/// The period of the session's own timer (watchdogs, heartbeat, values).
+const TICK: Duration = Duration::from_millis(250);
+/// Samples wait at most this long for their decision before they are
+/// handed over anyway (a stalled or slow IMU stream).
+const MAX_BATCH_AGE: Duration = Duration::from_millis(1500);
 
 #[derive(Debug, PartialEq, Eq)]
 pub(super) enum Ended {
@@ -23,344 +40,379 @@ pub(super) enum Ended {
     Closed,
 }
 
-pub(super) async fn session(
-    conn: &Conn,
-    outputs: &[Conn],
-    state: &mut State,
-    events: &mut mpsc::UnboundedReceiver<EstimatorEvent>,
-    shutdown: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
-) -> Ended {
-    let (tx, mut rx) = mpsc::channel(8192);
-    let rconn = conn.clone();
-    let receiver = tokio::spawn(async move {
-        loop {
-            let r = link::receive(&rconn).await;
-            let closed = matches!(r, Received::Closed(_));
-            if tx.send(r).await.is_err() || closed {
-                break;
-            }
-        }
-    });
-    let mut tick = tokio::time::interval(Duration::from_millis(50));
-    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-    let ended = loop {
-        tokio::select! {
-            r = rx.recv() => match r {
-                Some(Received::Frame(raw)) => on_frame(conn, outputs, state, &raw).await,
-                Some(Received::Bad) => state.status.messages.corrupt += 1,
-                Some(Received::Closed(e)) => {
-                    tracing::warn!("link: {e}");
-                    break Ended::Closed;
-                }
-                None => break Ended::Closed,
-            },
-            Some(ev) = events.recv() => on_estimator(conn, outputs, state, ev).await,
-            _ = tick.tick() => periodic(conn, outputs, state).await,
-            _ = &mut *shutdown => break Ended::Shutdown,
-        }
-    };
-    receiver.abort();
-    ended
+/// The session's state, kept across reconnects.
+pub(super) struct Session {
+    pub cfg: Config,
+    pub ingest: Ingest,
+    pub mailbox: Arc<Mailbox>,
+    pub next_decision: Arc<NextDecision>,
+    pub vehicle: VehicleState,
+    pub publisher: Publisher,
+    pub status: Status,
+    pub status_file: Option<StatusFile>,
+    pub report: Report,
+    pub started: Instant,
+    pub notify: bool,
+    batch: Vec<Timed>,
+    batch_since: Option<Instant>,
+    /// Sensor time of the last sample handed over.
+    handed_s: f64,
+    next_status: Instant,
+    next_log: Instant,
 }
 
-async fn send(conn: &Conn, outputs: &[Conn], state: &mut State, msg: &MavMessage) {
-    let Some((sys, _)) = state.vehicle else {
-        return;
-    };
-    let header = ::mavlink::MavHeader {
-        system_id: sys.into(),
-        component_id: state.cfg.daemon.component_id,
-        sequence: state.seq,
-    };
-    state.seq = state.seq.wrapping_add(1);
-    use ::mavlink::AsyncMavConnection;
-    let signed = state.signer.as_ref().map(|s| s.sign(header, msg));
-    for c in std::iter::once(conn).chain(outputs) {
-        let r = match &signed {
-            Some(raw) => c.send_raw(raw).await,
-            None => c.send(&header, msg).await,
+impl Session {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        cfg: Config,
+        ingest: Ingest,
+        mailbox: Arc<Mailbox>,
+        next_decision: Arc<NextDecision>,
+        publisher: Publisher,
+        status: Status,
+        status_file: Option<StatusFile>,
+        notify: bool,
+    ) -> Self {
+        let now = Instant::now();
+        Self {
+            next_log: now + Duration::from_secs_f64(cfg.daemon.log_interval_s),
+            cfg,
+            ingest,
+            mailbox,
+            next_decision,
+            vehicle: VehicleState::default(),
+            publisher,
+            status,
+            status_file,
+            report: Report::default(),
+            started: now,
+            notify,
+            batch: Vec::new(),
+            batch_since: None,
+            handed_s: f64::NEG_INFINITY,
+            next_status: now,
+        }
+    }
+
+    /// Runs one link's session until it closes or `shutdown` resolves.
+    pub async fn run(
+        &mut self,
+        conn: &Conn,
+        events: &mut mpsc::UnboundedReceiver<EstimatorEvent>,
+        shutdown: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
+    ) -> Ended {
+        let (tx, mut rx) = mpsc::channel(8192);
+        let rconn = conn.clone();
+        let receiver = tokio::spawn(async move {
+            loop {
+                let r = link::receive(&rconn).await;
+                let closed = matches!(r, Received::Closed(_));
+                if tx.send(r).await.is_err() || closed {
+                    break;
+                }
+            }
+        });
+        self.publisher.set_link(Some(conn.clone()));
+        let mut tick = tokio::time::interval(TICK);
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        let ended = loop {
+            tokio::select! {
+                r = rx.recv() => match r {
+                    Some(Received::Frame(raw)) => self.on_frame(&raw).await,
+                    Some(Received::Bad) => self.status.messages.corrupt += 1,
+                    Some(Received::Closed(e)) => {
+                        tracing::warn!("link: {e}");
+                        break Ended::Closed;
+                    }
+                    None => break Ended::Closed,
+                },
+                Some(ev) = events.recv() => self.on_estimator(ev).await,
+                _ = tick.tick() => self.periodic().await,
+                _ = &mut *shutdown => break Ended::Shutdown,
+            }
         };
-        if let Err(e) = r {
-            state.status.send_errors += 1;
-            tracing::debug!("send: {e}");
-        }
+        receiver.abort();
+        self.hand_over();
+        self.publisher.set_link(None);
+        self.vehicle.link_up = false;
+        ended
     }
-}
 
-/// Checks a frame's signature (counting what is dropped), then handles it.
-async fn on_frame(
-    conn: &Conn,
-    outputs: &[Conn],
-    state: &mut State,
-    raw: &::mavlink::MAVLinkMessageRaw,
-) {
-    let verdict = match &state.signer {
-        Some(s) => s.verdict(raw),
-        None => Verdict::Unsigned,
-    };
-    if let Some(s) = &state.signer {
-        match verdict {
-            Verdict::Valid => state.status.signed_valid += 1,
-            Verdict::Unsigned => state.status.unsigned += 1,
-            Verdict::Invalid => state.status.bad_signature += 1,
-        }
-        if s.require && verdict != Verdict::Valid {
-            return;
-        }
-        if verdict == Verdict::Invalid {
-            // a wrong key or a replay is never used, required or not
-            return;
-        }
-    }
-    let Some((h, msg)) = link::decode(raw) else {
-        state.status.messages.corrupt += 1;
-        return;
-    };
-    let trusted = state.signer.is_none() || verdict == Verdict::Valid;
-    on_message(conn, outputs, state, h, &msg, trusted).await;
-}
-
-/// `trusted`: validly signed, or no signing configured.
-async fn on_message(
-    conn: &Conn,
-    outputs: &[Conn],
-    state: &mut State,
-    h: ::mavlink::MavHeader,
-    msg: &MavMessage,
-    trusted: bool,
-) {
-    state.report.messages += 1;
-    state.status.messages.read += 1;
-    let (sys, comp) = (h.system_id.min(255) as u8, h.component_id);
-    let now = Instant::now();
-    let t_s = (now - state.started).as_secs_f64();
-    match state.ingest.push(t_s, sys, comp, msg) {
-        Ingested::Sample(s) => {
-            state.last_imu = Some(now);
-            state.report.samples += 1;
-            for s in s.with_fill() {
-                state.queue.push(Work::Sample(s, now.into_std()));
-            }
-        }
-        Ingested::Imu => state.last_imu = Some(now),
-        Ingested::Heartbeat { disarmed, .. } => {
-            if state.vehicle.is_none() {
-                state.vehicle = Some((sys, comp));
-                if let MavMessage::HEARTBEAT(hb) = msg {
-                    state.px4 = hb.autopilot == MavAutopilot::MAV_AUTOPILOT_PX4;
+    /// Checks a frame's signature (counting what is dropped), then handles it.
+    async fn on_frame(&mut self, raw: &::mavlink::MAVLinkMessageRaw) {
+        let verdict = match self.publisher.signer() {
+            Some(s) => {
+                let v = s.verdict(raw);
+                match v {
+                    Verdict::Valid => self.status.signed_valid += 1,
+                    Verdict::Unsigned => self.status.unsigned += 1,
+                    Verdict::Invalid => self.status.bad_signature += 1,
                 }
-                tracing::info!(system = sys, component = comp, "vehicle heard");
+                // a wrong key or a replay is never used, required or not
+                if v == Verdict::Invalid || (s.require && v != Verdict::Valid) {
+                    return;
+                }
+                Some(v)
             }
-            state.last_vehicle = Some(now);
-            if !state.link_up {
-                state.link_up = true;
-                request_streams(conn, outputs, state).await;
-            }
-            if disarmed {
-                state.queue.push(Work::Disarmed);
-                state.land_sent = false;
-            }
-        }
-        Ingested::Other => {}
+            None => None,
+        };
+        let Some((h, msg)) = link::decode(raw) else {
+            self.status.messages.corrupt += 1;
+            return;
+        };
+        let trusted = verdict.is_none_or(|v| v == Verdict::Valid);
+        self.on_message(h, &msg, trusted).await;
     }
-    match msg {
-        MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => {
-            if a.result == MavResult::MAV_RESULT_ACCEPTED {
-                state.status.stream_acks += 1;
-            } else {
-                tracing::warn!(result = ?a.result, "the autopilot refused a stream request");
-                state.status.stream_refusals += 1;
-            }
-        }
-        MavMessage::COMMAND_LONG(c)
-            if c.command == MavCmd::MAV_CMD_USER_1
-                && state.vehicle.is_some_and(|v| v.0 == c.target_system)
-                && (c.target_component == state.cfg.daemon.component_id
-                    || c.target_component == 0) =>
+
+    /// `trusted`: validly signed, or no signing configured.
+    async fn on_message(&mut self, h: ::mavlink::MavHeader, msg: &MavMessage, trusted: bool) {
+        self.report.messages += 1;
+        self.status.messages.read += 1;
+        let now = Instant::now();
+        let t_s = (now - self.started).as_secs_f64();
+        match self
+            .ingest
+            .push(t_s, h.system_id.min(255) as u8, h.component_id, msg)
         {
-            let kg = f64::from(c.param1);
-            // with a key configured, a calibration is never accepted unsigned
-            let ok = trusted && kg.is_finite() && (0.0..=100.0).contains(&kg);
-            if !trusted {
-                tracing::warn!("unsigned calibration command refused");
+            Ingested::Sample(s) => {
+                self.vehicle.imu(now);
+                self.report.samples += 1;
+                let due = self.next_decision.get();
+                for s in s.with_fill() {
+                    self.batch.push((s, now.into_std()));
+                }
+                self.batch_since.get_or_insert(now);
+                // hand over when the sample due to close the block is in
+                // (half a period early, for jitter); at once before the
+                // estimator knows its schedule
+                let closes = match due {
+                    Some(t) if t > self.handed_s => s.sensor_s >= t - 0.5 * s.period_s,
+                    Some(_) => false,
+                    None => true,
+                };
+                if closes {
+                    self.hand_over();
+                }
             }
-            if ok {
-                state.queue.push(Work::Calibrate((kg > 0.0).then_some(kg)));
+            Ingested::Imu => self.vehicle.imu(now),
+            Ingested::Heartbeat {
+                disarmed, vehicle, ..
+            } => {
+                if self.vehicle.heard(vehicle, now) {
+                    self.request_streams().await;
+                }
+                if disarmed {
+                    self.control(Input::Disarmed { unix_s: unix_now() });
+                    self.vehicle.land_sent = false;
+                }
             }
-            send(
-                conn,
-                outputs,
-                state,
-                &encode::command_ack(MavCmd::MAV_CMD_USER_1, ok),
-            )
-            .await;
+            Ingested::Other => {}
         }
-        _ => {}
+        match msg {
+            MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => {
+                if a.result == MavResult::MAV_RESULT_ACCEPTED {
+                    self.status.stream_acks += 1;
+                } else {
+                    tracing::warn!(result = ?a.result, "the autopilot refused a stream request");
+                    self.status.stream_refusals += 1;
+                }
+            }
+            MavMessage::COMMAND_LONG(c)
+                if c.command == MavCmd::MAV_CMD_USER_1
+                    && self.vehicle.id.is_some_and(|v| v.system == c.target_system)
+                    && (c.target_component == self.publisher.component_id()
+                        || c.target_component == 0) =>
+            {
+                self.on_calibration_command(f64::from(c.param1), trusted)
+                    .await;
+            }
+            _ => {}
+        }
     }
-}
 
-async fn request_streams(conn: &Conn, outputs: &[Conn], state: &mut State) {
-    let Some(v) = state.vehicle else { return };
-    let imu = match state.cfg.input.imu_source {
-        crate::config::ImuSource::HighresImu => HIGHRES_IMU,
-        crate::config::ImuSource::Auto if state.px4 => HIGHRES_IMU,
-        crate::config::ImuSource::ScaledImu => 26,
-        crate::config::ImuSource::ScaledImu2 => 116,
-        crate::config::ImuSource::ScaledImu3 => 129,
-        _ => RAW_IMU,
-    };
-    let d = state.cfg.daemon.clone();
-    for (id, hz) in [(imu, d.imu_stream_hz), (RC_CHANNELS, d.rc_stream_hz)] {
-        let msg = encode::set_message_interval(v, id, 1e6 / hz);
-        send(conn, outputs, state, &msg).await;
+    async fn on_calibration_command(&mut self, kg: f64, trusted: bool) {
+        // with a key configured, a calibration is never accepted unsigned
+        let ok = trusted && kg.is_finite() && (0.0..=100.0).contains(&kg);
+        if !trusted {
+            tracing::warn!("unsigned calibration command refused");
+        }
+        if ok {
+            self.control(if kg > 0.0 {
+                Input::CalibrationStart {
+                    mass_kg: kg,
+                    until_disarmed: true,
+                }
+            } else {
+                Input::CalibrationCancel
+            });
+        }
+        if let Some(v) = self.vehicle.id {
+            let ack = encode::command_ack(MavCmd::MAV_CMD_USER_1, ok);
+            self.publisher.send(v.system, &ack).await;
+        }
     }
-    state.status.stream_requests += 1;
-}
 
-async fn on_estimator(conn: &Conn, outputs: &[Conn], state: &mut State, ev: EstimatorEvent) {
-    match ev {
-        EstimatorEvent::Output(out, arrived) => {
-            for a in &out.alerts {
-                state.report.alerts += 1;
-                state.status.alerts += 1;
-                tracing::warn!(severity = ?a.severity, "{}", a.text);
-                send(
-                    conn,
-                    outputs,
-                    state,
-                    &encode::status_text(a.severity, &a.text),
-                )
-                .await;
-                if a.severity == Severity::Critical
-                    && state.cfg.alerts.land_action == LandAction::Land
-                    && !state.land_sent
-                {
-                    if let Some(v) = state.vehicle {
-                        send(conn, outputs, state, &encode::nav_land(v)).await;
-                        state.land_sent = true;
+    /// A control input, after the samples before it (order is kept).
+    fn control(&mut self, input: Input) {
+        self.hand_over();
+        self.mailbox.push_control(input);
+    }
+
+    /// The batch to the estimator.
+    fn hand_over(&mut self) {
+        if let Some((s, _)) = self.batch.last() {
+            self.handed_s = s.sensor_s;
+        }
+        self.batch_since = None;
+        self.mailbox.push_samples(std::mem::take(&mut self.batch));
+    }
+
+    async fn request_streams(&mut self) {
+        let Some(v) = self.vehicle.id else { return };
+        let imu = match self.cfg.input.imu_source {
+            ImuSource::HighresImu => HIGHRES_IMU_DATA::ID,
+            ImuSource::ScaledImu => SCALED_IMU_DATA::ID,
+            ImuSource::ScaledImu2 => SCALED_IMU2_DATA::ID,
+            ImuSource::ScaledImu3 => SCALED_IMU3_DATA::ID,
+            ImuSource::RawImu => RAW_IMU_DATA::ID,
+            ImuSource::Auto if v.px4 => HIGHRES_IMU_DATA::ID,
+            ImuSource::Auto => RAW_IMU_DATA::ID,
+        };
+        let d = &self.cfg.daemon;
+        let streams = [
+            (imu, d.imu_stream_hz),
+            (RC_CHANNELS_DATA::ID, d.rc_stream_hz),
+        ];
+        for (id, hz) in streams {
+            let msg = encode::set_message_interval((v.system, v.component), id, 1e6 / hz);
+            self.publisher.send(v.system, &msg).await;
+        }
+        self.status.stream_requests += 1;
+    }
+
+    async fn on_estimator(&mut self, ev: EstimatorEvent) {
+        let system = self.vehicle.id.map(|v| v.system);
+        match ev {
+            EstimatorEvent::Output(out, arrived) => {
+                for a in &out.alerts {
+                    self.report.alerts += 1;
+                    self.status.alert(a);
+                    tracing::warn!(severity = ?a.severity, "{}", a.text);
+                    self.publisher
+                        .text(system, a.severity, a.text.clone())
+                        .await;
+                    let land = a.severity == Severity::Critical
+                        && self.cfg.alerts.land_action == LandAction::Land
+                        && !self.vehicle.land_sent;
+                    if let (true, Some(t)) = (land, self.vehicle.target()) {
+                        self.publisher.send(t.0, &encode::nav_land(t)).await;
+                        self.vehicle.land_sent = true;
                     }
                 }
+                if !out.alerts.is_empty() {
+                    // from the arrival of the sample whose re-solve raised
+                    // them to the STATUSTEXT leaving
+                    let ms = arrived.elapsed().as_secs_f64() * 1e3;
+                    self.status.alert_delay_ms_last = Some(ms);
+                    self.status.alert_delay_ms_max = self.status.alert_delay_ms_max.max(ms);
+                }
+                if out.mass.is_some() || out.ratio.iter().any(|r| r.is_some()) {
+                    self.publisher.latest = Some(*out);
+                }
             }
-            if !out.alerts.is_empty() {
-                // from the arrival of the sample whose re-solve raised them to the STATUSTEXT leaving
-                let ms = arrived.elapsed().as_secs_f64() * 1e3;
-                state.status.alert_delay_ms_last = Some(ms);
-                state.status.alert_delay_ms_max = state.status.alert_delay_ms_max.max(ms);
+            EstimatorEvent::Text(sev, text) => {
+                tracing::info!("{text}");
+                self.publisher.text(system, sev, text).await;
+            }
+        }
+    }
+
+    /// An event that came after the link closed (the last samples'
+    /// decisions): counted and kept for the status file, not sent.
+    pub fn record_late(&mut self, ev: EstimatorEvent) {
+        if let EstimatorEvent::Output(out, _) = ev {
+            for a in &out.alerts {
+                self.report.alerts += 1;
+                self.status.alert(a);
+                tracing::warn!(severity = ?a.severity, "{} (after the link closed)", a.text);
             }
             if out.mass.is_some() || out.ratio.iter().any(|r| r.is_some()) {
-                state.latest = Some(*out);
-            }
-        }
-        EstimatorEvent::Text(sev, text) => {
-            tracing::info!("{text}");
-            if state.vehicle.is_some() {
-                send(conn, outputs, state, &encode::status_text(sev, &text)).await;
-            } else {
-                state.pending_texts.push((sev, text));
+                self.publisher.latest = Some(*out);
             }
         }
     }
-}
 
-async fn periodic(conn: &Conn, outputs: &[Conn], state: &mut State) {
-    let now = Instant::now();
-    let cfg = state.cfg.daemon.clone();
-    if state.link_up
-        && state
-            .last_vehicle
-            .is_some_and(|t| now - t > Duration::from_secs_f64(cfg.link_timeout_s))
-    {
-        tracing::warn!("vehicle heartbeat lost");
-        state.link_up = false;
-    }
-    if state.vehicle.is_some() {
-        for (sev, text) in std::mem::take(&mut state.pending_texts) {
-            send(conn, outputs, state, &encode::status_text(sev, &text)).await;
-        }
-    }
-    let imu_quiet = state
-        .last_imu
-        .is_none_or(|t| now - t > Duration::from_secs_f64(cfg.no_imu_s));
-    let waited = now - state.started > Duration::from_secs_f64(cfg.no_imu_s);
-    if state.vehicle.is_some() && imu_quiet && waited && !state.stale {
-        state.stale = true;
-        state.status.no_imu_events += 1;
-        tracing::warn!("no IMU data");
-        send(
-            conn,
-            outputs,
-            state,
-            &encode::status_text(Severity::Warning, "Mass estimator: no IMU data"),
-        )
-        .await;
-    } else if !imu_quiet && state.stale {
-        state.stale = false;
-    }
-    if now >= state.next_heartbeat {
-        state.next_heartbeat = now + Duration::from_secs(1);
-        send(conn, outputs, state, &encode::heartbeat()).await;
-        if state.notify {
-            let _ = sd_notify::notify(&[sd_notify::NotifyState::Watchdog]);
-        }
-    }
-    if now >= state.next_values {
-        state.next_values = now + Duration::from_millis(500);
-        publish_values(conn, outputs, state).await;
-    }
-    if now >= state.next_status {
-        state.next_status = now + Duration::from_secs(1);
-        write_status(state);
-    }
-    if now >= state.next_log {
-        state.next_log = now + Duration::from_secs_f64(cfg.log_interval_s);
-        let s = &state.status;
-        tracing::info!(
-            messages = s.messages.read,
-            samples = state.ingest.used,
-            queue_drops = state.queue.dropped(),
-            rejected = ?state.ingest.gate.rejects,
-            "counters"
+    async fn periodic(&mut self) {
+        let now = Instant::now();
+        let d = &self.cfg.daemon;
+        let (link_timeout, no_imu) = (
+            Duration::from_secs_f64(d.link_timeout_s),
+            Duration::from_secs_f64(d.no_imu_s),
         );
+        if self.batch_since.is_some_and(|t| now - t > MAX_BATCH_AGE) {
+            self.hand_over();
+        }
+        if self.vehicle.link_lost(now, link_timeout) {
+            tracing::warn!("vehicle heartbeat lost");
+        }
+        if self.vehicle.imu_went_quiet(now, self.started, no_imu) {
+            self.status.no_imu_events += 1;
+            tracing::warn!("no IMU data");
+            let system = self.vehicle.id.map(|v| v.system);
+            self.publisher
+                .text(
+                    system,
+                    Severity::Warning,
+                    "Mass estimator: no IMU data".into(),
+                )
+                .await;
+        }
+        if let Some(v) = self.vehicle.id {
+            let beat = self
+                .publisher
+                .periodic(v.system, now, self.started, self.vehicle.stale)
+                .await;
+            if beat && self.notify {
+                let _ = sd_notify::notify(&[sd_notify::NotifyState::Watchdog]);
+            }
+        }
+        if now >= self.next_status {
+            self.next_status = now + Duration::from_secs(1);
+            self.write_status();
+        }
+        if now >= self.next_log {
+            self.next_log = now + Duration::from_secs_f64(self.cfg.daemon.log_interval_s);
+            tracing::info!(
+                messages = self.status.messages.read,
+                samples = self.ingest.used,
+                queue_drops = self.mailbox.dropped(),
+                rejected = ?self.ingest.gate.rejects,
+                "counters"
+            );
+        }
+    }
+
+    /// The status file, with the counters of every part.
+    pub fn write_status(&mut self) {
+        let Some(file) = self.status_file.as_mut() else {
+            return;
+        };
+        let s = &mut self.status;
+        s.samples.used = self.ingest.used;
+        s.samples.queue_drops = self.mailbox.dropped();
+        s.samples.rejected = self.ingest.gate.rejects;
+        s.imu_rate_hz = self.ingest.gate.period_s().map(|p| 1.0 / p);
+        s.vehicle = self.vehicle.id.map(|v| v.system);
+        s.link_up = self.vehicle.link_up;
+        s.stale = self.vehicle.stale;
+        s.send_errors = self.publisher.send_errors;
+        s.set_estimate(self.publisher.latest.as_ref());
+        file.write(s);
     }
 }
 
-async fn publish_values(conn: &Conn, outputs: &[Conn], state: &mut State) {
-    let Some(out) = state.latest.clone() else {
-        return;
-    };
-    let ms = (Instant::now() - state.started).as_millis() as u32;
-    let stale = state.stale;
-    let values: Vec<(&str, f64)> = [
-        ("MASS", out.mass.map(|m| m.mass)),
-        ("MASS_SD", out.mass.map(|m| m.sd())),
-        ("DMASS", out.change_kg),
-        ("MASS_EKF", out.mass_ekf.map(|m| m.mass)),
-    ]
-    .into_iter()
-    .filter_map(|(n, v)| v.map(|v| (n, if stale { f64::NAN } else { v })))
-    .collect();
-    for (name, v) in values {
-        send(conn, outputs, state, &encode::named_value(name, v, ms)).await;
-    }
-    if stale {
-        // said once as NaN; nothing more until data returns
-        state.latest = None;
-    }
-}
-
-pub(super) fn write_status(state: &mut State) {
-    let Some(path) = state.status_file.clone() else {
-        return;
-    };
-    state.status.samples.used = state.ingest.used;
-    state.status.samples.queue_drops = state.queue.dropped();
-    state.status.samples.rejected = state.ingest.gate.rejects;
-    state.status.imu_rate_hz = state.ingest.gate.period_s().map(|p| 1.0 / p);
-    state.status.vehicle = state.vehicle.map(|v| v.0);
-    state.status.link_up = state.link_up;
-    state.status.stale = state.stale;
-    state.status.set_estimate(state.latest.as_ref());
-    if let Err(e) = state.status.write(&path) {
-        tracing::warn!("status file {}: {e}", path.display());
-    }
+fn unix_now() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
 }

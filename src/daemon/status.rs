@@ -1,6 +1,7 @@
 //! The status file: the counters of a replay summary and the latest
 //! estimate, as JSON rewritten (atomically) every second.
 
+use crate::detect::Alert;
 use crate::gate::Rejects;
 use crate::pipeline::Output;
 use serde::Serialize;
@@ -9,7 +10,7 @@ use std::path::Path;
 /// The latest estimate.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Estimate {
-    /// Pipeline time, s.
+    /// Sensor time of the estimate (the IMU's clock), s.
     pub t_s: f64,
     /// Mass, kg.
     pub mass_kg: Option<f64>,
@@ -84,7 +85,13 @@ pub struct Status {
     pub alert_delay_ms_max: f64,
     /// The latest estimate.
     pub estimate: Option<Estimate>,
+    /// The last alerts published (at most [`RECENT_ALERTS`]), oldest
+    /// first; `t_s` is sensor time, as a replay's `alerts[].sensor_t_s`.
+    pub recent_alerts: Vec<Alert>,
 }
+
+/// How many alerts the status file keeps.
+pub const RECENT_ALERTS: usize = 32;
 
 impl Status {
     /// An empty status.
@@ -93,6 +100,15 @@ impl Status {
             calibrated,
             ..Self::default()
         }
+    }
+
+    /// Records a published alert.
+    pub fn alert(&mut self, a: &Alert) {
+        self.alerts += 1;
+        if self.recent_alerts.len() == RECENT_ALERTS {
+            self.recent_alerts.remove(0);
+        }
+        self.recent_alerts.push(a.clone());
     }
 
     /// Takes the latest pipeline output.
@@ -118,5 +134,38 @@ impl Status {
             serde_json::to_string_pretty(self).map_err(std::io::Error::other)? + "\n",
         )?;
         std::fs::rename(&tmp, path)
+    }
+}
+
+/// The status file: where, when next, and whether a failure was already
+/// reported (a full disk is said once, not every second).
+#[derive(Debug)]
+pub struct StatusFile {
+    path: std::path::PathBuf,
+    failing: bool,
+}
+
+impl StatusFile {
+    /// The file at `path`.
+    pub fn new(path: std::path::PathBuf) -> Self {
+        Self {
+            path,
+            failing: false,
+        }
+    }
+
+    /// Writes `status`; a failure is logged once until a write works again.
+    pub fn write(&mut self, status: &Status) {
+        match status.write(&self.path) {
+            Ok(()) => self.failing = false,
+            Err(e) if !self.failing => {
+                self.failing = true;
+                tracing::warn!(
+                    "status file {}: {e} (said once until it works)",
+                    self.path.display()
+                );
+            }
+            Err(_) => {}
+        }
     }
 }

@@ -35,7 +35,7 @@
 //! integrator). It also repeats step 4-5 once more with the refined `a`.
 
 use super::RatioEstimate;
-use super::regression::{Columns, T0, ratio_from_fit, ratio_from_integrator_fit};
+use super::regression::{Columns, T0, ratio_from_fit};
 use crate::error::{EstimateError, Result};
 use crate::model::LateralModel;
 use crate::sample::AxisView;
@@ -49,8 +49,6 @@ use crate::signal::solve::{
 /// The prefilter of the filtered passes.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Prefilter {
-    /// No prefilter: the basic extended IV.
-    None,
     /// `L = D / A_r`: `A_r = A(q, a)` with its roots clipped to
     /// `exp(-Ts / clip_tau_s)`, `D` an AR model of the residual filtered by
     /// `1 / A_r` (order 0: `D = 1`).
@@ -70,6 +68,20 @@ pub enum Prefilter {
     },
 }
 
+impl Prefilter {
+    /// The clip time constant of the structured prefilter, s (the segment
+    /// estimator's; the literal recipe has none and gets the paper's).
+    pub fn clip_tau_s(&self) -> f64 {
+        match self {
+            Prefilter::Structured { clip_tau_s, .. } => *clip_tau_s,
+            Prefilter::LiteralAr { .. } => PAPER_CLIP_TAU_S,
+        }
+    }
+}
+
+/// The structured prefilter's clip: 0.99 at 200 Hz, as the spec.
+const PAPER_CLIP_TAU_S: f64 = 0.5;
+
 /// Options of the IV estimator.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IvOptions {
@@ -79,8 +91,6 @@ pub struct IvOptions {
     pub passes: usize,
     /// Model a constant (sensor bias) in the equation and reference models.
     pub bias_term: bool,
-    /// Impose the model's integrator (`psi1 = 1`, i.e. `1 + alpha1 + alpha2 = 0`).
-    pub integrator: bool,
     /// Order of the AR model of the final residual used for the covariance
     /// sandwich (0: the white-noise formula of eq. 21).
     pub covariance_ar_order: usize,
@@ -96,29 +106,14 @@ impl IvOptions {
     pub fn paper() -> Self {
         Self {
             prefilter: Prefilter::Structured {
-                clip_tau_s: 0.5,
+                clip_tau_s: PAPER_CLIP_TAU_S,
                 ar_order: 0,
                 initial_conditions: true,
             },
             passes: 2,
             bias_term: false,
-            integrator: false,
             covariance_ar_order: 10,
             basis_time_constants_s: default_basis(),
-        }
-    }
-
-    /// The structured prefilter with the constants the shared spec quotes
-    /// (clip 0.99 at 200 Hz, `D` an AR(10)).
-    pub fn spec_recipe() -> Self {
-        Self {
-            prefilter: Prefilter::Structured {
-                clip_tau_s: 0.5,
-                ar_order: 10,
-                initial_conditions: true,
-            },
-            passes: 3,
-            ..Self::paper()
         }
     }
 
@@ -136,12 +131,6 @@ impl IvOptions {
             bias_term: true,
             ..Self::paper()
         }
-    }
-}
-
-impl Default for IvOptions {
-    fn default() -> Self {
-        Self::bias_robust()
     }
 }
 
@@ -175,35 +164,15 @@ pub fn estimate_with_instruments(
     let instruments = Columns::new(p0, y0)?;
     let ones = vec![1.0; measured.len()];
     let constant = opts.bias_term.then_some(&ones[..]);
-    let n_psi = if opts.integrator { 2 } else { 3 };
-    let to_ratio = |f: &LinearFit| {
-        if opts.integrator {
-            ratio_from_integrator_fit(&model, f)
-        } else {
-            ratio_from_fit(&model, f)
-        }
-    };
+    let n_psi = 3;
+    let to_ratio = |f: &LinearFit| ratio_from_fit(&model, f);
     let cov_order = opts.covariance_ar_order;
 
-    // The literal recipe and the unfiltered IV start from an unfiltered pass.
+    // The literal recipe starts from an unfiltered pass.
     let mut current: Option<(f64, Vec<f64>)> = None;
-    if !matches!(opts.prefilter, Prefilter::Structured { .. }) {
-        let fit = pass(
-            &measured,
-            &instruments,
-            constant,
-            &[],
-            0,
-            opts.integrator,
-            cov_order,
-        )?;
-        let (ratio, est) = to_ratio(&fit)?;
-        if matches!(opts.prefilter, Prefilter::None) {
-            return Ok(RatioEstimate {
-                samples: data.len(),
-                ..est
-            });
-        }
+    if matches!(opts.prefilter, Prefilter::LiteralAr { .. }) {
+        let fit = pass(&measured, &instruments, constant, &[], 0, cov_order)?;
+        let (ratio, _) = to_ratio(&fit)?;
         let c = opts.bias_term.then(|| fit.coef[n_psi]);
         current = Some((ratio.a, residual(&measured, &model, ratio.a, c)));
     }
@@ -222,15 +191,7 @@ pub fn estimate_with_instruments(
         } else {
             Vec::new()
         };
-        let f = pass(
-            &fm,
-            &fi,
-            fones.as_deref(),
-            &ics,
-            drop,
-            opts.integrator,
-            cov_order,
-        )?;
+        let f = pass(&fm, &fi, fones.as_deref(), &ics, drop, cov_order)?;
         let (ratio, est) = to_ratio(&f)?;
         let c = opts.bias_term.then(|| f.coef[n_psi]);
         current = Some((ratio.a, residual(&measured, &model, ratio.a, c)));
@@ -255,7 +216,6 @@ fn prefilter(
     current: Option<&(f64, Vec<f64>)>,
 ) -> Result<(Filter, bool)> {
     Ok(match kind {
-        Prefilter::None => (Filter::fir(&[1.0]), false),
         Prefilter::Structured {
             clip_tau_s,
             ar_order,
@@ -319,7 +279,6 @@ fn pass(
     constant: Option<&[f64]>,
     ics: &[Vec<f64>],
     drop: usize,
-    integrator: bool,
     cov_ar_order: usize,
 ) -> Result<LinearFit> {
     let n = m.len();
@@ -332,13 +291,7 @@ fn pass(
     fn s(c: &[f64], drop: usize) -> &[f64] {
         &c[drop..]
     }
-    let skip = usize::from(integrator);
-    let mut x: Vec<&[f64]> = m
-        .regressors()
-        .iter()
-        .skip(skip)
-        .map(|c| s(c, drop))
-        .collect();
+    let mut x: Vec<&[f64]> = m.regressors().iter().map(|c| s(c, drop)).collect();
     let mut w: Vec<&[f64]> = z.instruments().iter().map(|c| s(c, drop)).collect();
     for extra in constant.into_iter().chain(ics.iter().map(|v| v.as_slice())) {
         x.push(s(extra, drop));
@@ -351,16 +304,7 @@ fn pass(
             instrumental_variables(&w, &x, target)
         }
     };
-    if integrator {
-        let target: Vec<f64> = s(&m.target, drop)
-            .iter()
-            .zip(s(&m.level, drop))
-            .map(|(y, l)| y - l)
-            .collect();
-        solve(&target)
-    } else {
-        solve(s(&m.target, drop))
-    }
+    solve(s(&m.target, drop))
 }
 
 /// Equation error of the unfiltered data at the projected `psi(a)` (and the

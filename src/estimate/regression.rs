@@ -125,34 +125,6 @@ pub fn ratio_from_fit(
     finish(ratio, psi, cov_psi, fit)
 }
 
-/// As [`ratio_from_fit`] for a fit with the integrator imposed: the first
-/// two coefficients are `(psi2, psi3)` and `psi1 = 1` exactly.
-pub fn ratio_from_integrator_fit(
-    model: &LateralModel,
-    fit: &LinearFit,
-) -> Result<(RatioFit, super::RatioEstimate)> {
-    let psi = Vector3::new(1.0, fit.coef[0], fit.coef[1]);
-    let c2 = nalgebra::Matrix2::new(
-        fit.cov[(0, 0)],
-        fit.cov[(0, 1)],
-        fit.cov[(1, 0)],
-        fit.cov[(1, 1)],
-    );
-    let i2 = c2
-        .try_inverse()
-        .ok_or(EstimateError::Singular("parameter covariance"))?;
-    let mut info = Matrix3::zeros();
-    let mut cov_psi = Matrix3::zeros();
-    for i in 0..2 {
-        for j in 0..2 {
-            info[(i + 1, j + 1)] = i2[(i, j)];
-            cov_psi[(i + 1, j + 1)] = c2[(i, j)];
-        }
-    }
-    let ratio = model.fit_ratio_info(&psi, &info)?;
-    finish(ratio, psi, cov_psi, fit)
-}
-
 fn finish(
     ratio: RatioFit,
     psi: Vector3<f64>,

@@ -183,6 +183,11 @@ impl SegmentTracker {
         closed
     }
 
+    /// Samples until the open block closes (the next decision).
+    pub fn samples_to_block_end(&self) -> usize {
+        self.track.block_len - self.in_block
+    }
+
     /// Blocks in the current segment (of the axes that have any).
     pub fn blocks(&self) -> usize {
         self.axes

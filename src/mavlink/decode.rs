@@ -36,20 +36,6 @@ pub struct DecoderConfig {
     pub rc_max_us: u16,
 }
 
-impl Default for DecoderConfig {
-    fn default() -> Self {
-        Self {
-            system_id: 0,
-            imu: ImuSource::Auto,
-            reference: ReferenceSource::RcChannels,
-            rc_roll_channel: 1,
-            rc_pitch_channel: 2,
-            rc_min_us: 1000,
-            rc_max_us: 2000,
-        }
-    }
-}
-
 /// What one message means to the estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Event {
@@ -81,12 +67,24 @@ pub struct DecodeCounters {
     pub bad_reference: u64,
 }
 
+/// The vehicle as its autopilot's heartbeat introduced it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct VehicleId {
+    /// MAVLink system id.
+    pub system: u8,
+    /// The autopilot's component id.
+    pub component: u8,
+    /// The autopilot is PX4 (it streams HIGHRES_IMU), else ArduPilot or another.
+    pub px4: bool,
+}
+
 /// The decoder's state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Decoder {
     cfg: DecoderConfig,
     system: Option<u8>,
     autopilot_component: Option<u8>,
+    px4: bool,
     imu: Option<ImuSource>,
     /// What was dropped.
     pub counters: DecodeCounters,
@@ -100,6 +98,7 @@ impl Decoder {
             imu: (cfg.imu != ImuSource::Auto).then_some(cfg.imu),
             cfg,
             autopilot_component: None,
+            px4: false,
             counters: DecodeCounters::default(),
         }
     }
@@ -107,6 +106,20 @@ impl Decoder {
     /// The vehicle's system id, once known.
     pub fn system_id(&self) -> Option<u8> {
         self.system
+    }
+
+    /// The vehicle, once its autopilot's heartbeat has been heard.
+    pub fn vehicle(&self) -> Option<VehicleId> {
+        Some(VehicleId {
+            system: self.system?,
+            component: self.autopilot_component?,
+            px4: self.px4,
+        })
+    }
+
+    /// The IMU message in use (configured, or the first that streamed).
+    pub fn imu_source(&self) -> Option<ImuSource> {
+        self.imu
     }
 
     /// Decodes one message from `(system, component)`.
@@ -121,7 +134,10 @@ impl Decoder {
                 self.system = Some(system);
             }
             if autopilot && self.system == Some(system) {
-                self.autopilot_component.get_or_insert(component);
+                if self.autopilot_component.is_none() {
+                    self.autopilot_component = Some(component);
+                    self.px4 = h.autopilot == MavAutopilot::MAV_AUTOPILOT_PX4;
+                }
                 if self.autopilot_component == Some(component) {
                     return Some(Event::Armed(
                         h.base_mode
@@ -289,7 +305,7 @@ mod tests {
 
     #[test]
     fn learns_the_vehicle_and_converts_units() {
-        let mut d = Decoder::new(DecoderConfig::default());
+        let mut d = Decoder::new(crate::settings::reader(&crate::settings::defaults()).decoder);
         let imu = MavMessage::RAW_IMU(RAW_IMU_DATA {
             time_usec: 42,
             xacc: 1000,
@@ -323,7 +339,7 @@ mod tests {
 
     #[test]
     fn ground_station_heartbeats_do_not_define_the_vehicle() {
-        let mut d = Decoder::new(DecoderConfig::default());
+        let mut d = Decoder::new(crate::settings::reader(&crate::settings::defaults()).decoder);
         let gcs = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
             mavtype: MavType::MAV_TYPE_GCS,
             autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,

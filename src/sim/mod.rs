@@ -200,6 +200,40 @@ pub struct Flight {
     pub pitch_angle: Option<Vec<f64>>,
 }
 
+impl Flight {
+    /// The flight as the gate would pass it: one [`FlightSample`] per
+    /// sample on the flight's own clock (both axes; a roll-only flight has
+    /// a still pitch axis), the first starting a segment.
+    pub fn samples(&self) -> Vec<crate::ingest::FlightSample> {
+        let axis = |a: &AxisSeries, k: usize| crate::sample::AxisSample {
+            gyro: a.gyro[k],
+            accel: a.accel[k],
+            reference: a.reference[k],
+        };
+        let still = crate::sample::AxisSample {
+            gyro: 0.0,
+            accel: 0.0,
+            reference: 0.0,
+        };
+        (0..self.roll.len())
+            .map(|k| {
+                let t = k as f64 * self.ts;
+                crate::ingest::FlightSample {
+                    t_s: t,
+                    sensor_s: t,
+                    period_s: self.ts,
+                    axes: [
+                        axis(&self.roll, k),
+                        self.pitch.as_ref().map_or(still, |p| axis(p, k)),
+                    ],
+                    new_segment: k == 0,
+                    fill: None,
+                }
+            })
+            .collect()
+    }
+}
+
 /// Gains of the attitude controller of the spec (per sample, on measured signals).
 const ATTITUDE_CORRECTION_S: f64 = 1.0;
 const VELOCITY_DAMPING: f64 = 0.02;

@@ -1,14 +1,20 @@
-//! `massest corpus --out DIR` (hidden from --help): writes every case of
-//! the bad-input corpus as DIR/CASE.tlog and DIR/CASE.udp (each datagram a
-//! 4-byte big-endian length, then its bytes), and DIR/README.md with what
-//! each case does.
+//! `cargo run --release --example corpus -- --out DIR`: writes every case
+//! of the bad-input corpus (tests/support/corpus.rs) as DIR/CASE.tlog and
+//! DIR/CASE.udp (each datagram a 4-byte big-endian length, then its
+//! bytes), and DIR/README.md with what each case does. A test fixture, not
+//! part of the shipped binary.
+
+#[path = "../tests/support/corpus.rs"]
+#[allow(dead_code)]
+mod corpus;
 
 use anyhow::Context;
-use massest::corpus::{cases, datagram_file, tlog};
+use clap::Parser;
+use corpus::{cases, datagram_file, tlog};
 use std::path::PathBuf;
 
-/// `massest corpus` flags.
-#[derive(Debug, clap::Args)]
+/// Writes the bad-input corpus.
+#[derive(Debug, Parser)]
 pub struct Args {
     /// Directory to write into.
     #[arg(long)]
@@ -18,7 +24,8 @@ pub struct Args {
     pub seed: u64,
 }
 
-pub fn run(a: Args) -> anyhow::Result<()> {
+fn main() -> anyhow::Result<()> {
+    let a = Args::parse();
     let (out, seed) = (a.out, a.seed);
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let mut readme =

@@ -3,12 +3,12 @@
 //! damage, as tlog records and as UDP datagrams. Tests replay every case
 //! and send it to the daemon; docs/robustness.md says what massest does.
 
-use crate::mavlink::dialect::{
+use ::mavlink::{MavHeader, MavlinkVersion};
+use massest::mavlink::dialect::{
     HIGHRES_IMU_DATA, MavMessage, PARAM_VALUE_DATA, RAW_IMU_DATA, SCALED_IMU_DATA,
 };
-use crate::mavlink::flight_log::{LOG_EPOCH_US, LogOptions, flight_messages};
-use crate::sim::{Scenario, simulate};
-use ::mavlink::{MavHeader, MavlinkVersion};
+use massest::mavlink::flight_log::{LOG_EPOCH_US, LogOptions, flight_messages};
+use massest::sim::{Scenario, simulate};
 
 /// One record: log time (us since the epoch) and the frame's bytes.
 pub type Record = (u64, Vec<u8>);

@@ -1,21 +1,22 @@
-//! `massest vehicle` (hidden from --help): a simulated vehicle on a real
-//! link, to try an installation without a drone and to load-test the
-//! daemon: it flies the paper scenario at `--speed` times real time,
-//! optionally telling the daemon first that the flight is a calibration
-//! flight.
+//! `cargo run --release --example vehicle -- --connect ADDR`: a simulated
+//! vehicle on a real link, to try an installation without a drone and to
+//! load-test the daemon (docs/perf-daemon.sh): it flies the paper scenario
+//! at `--speed` times real time, optionally telling the daemon first that
+//! the flight is a calibration flight. A test tool, not part of the
+//! shipped binary.
 
-use super::UsageError;
-use anyhow::Context;
+use anyhow::{Context, bail};
+use clap::Parser;
 use massest::daemon::link::Conn;
-use massest::daemon::vehicle::{GCS, Sender, VEHICLE, calibration_command, fly};
+use massest::demo::vehicle::{GCS, Sender, VEHICLE, calibration_command, fly};
 use massest::mavlink::dialect::MavMessage;
 use massest::mavlink::flight_log::LogOptions;
 use massest::sim::{PayloadStep, Scenario};
 use std::sync::Arc;
 use std::sync::atomic::AtomicU64;
 
-/// `massest vehicle` flags.
-#[derive(Debug, clap::Args)]
+/// A simulated vehicle on a real link.
+#[derive(Debug, Parser)]
 pub struct Args {
     /// The daemon's link, e.g. udpout:127.0.0.1:14550.
     #[arg(long)]
@@ -44,19 +45,23 @@ pub struct Args {
     /// Flights to fly one after the other.
     #[arg(long, default_value_t = 1)]
     pub repeat: u32,
+    /// The daemon's component id (default: the embedded configuration's).
+    #[arg(long)]
+    pub component: Option<u8>,
 }
 
-pub fn run(a: Args) -> anyhow::Result<()> {
+fn main() -> anyhow::Result<()> {
+    let a = Args::parse();
+    let component = a
+        .component
+        .unwrap_or(massest::config::Config::embedded().daemon.component_id);
     if !massest::config::valid_address(&a.connect) {
-        return Err(UsageError(format!("--connect {}: not a link address", a.connect)).into());
+        bail!("--connect {}: not a link address", a.connect);
     }
     let speed_ok = a.speed.is_finite() && a.speed >= 0.0;
     let mass_ok = a.mass > 0.0 && a.mass <= 100.0;
     if !speed_ok || !mass_ok || !(5.0..=3600.0).contains(&a.duration) {
-        return Err(UsageError(
-            "--speed >= 0, --mass in (0, 100] kg, --duration in [5, 3600] s".into(),
-        )
-        .into());
+        bail!("--speed >= 0, --mass in (0, 100] kg, --duration in [5, 3600] s");
     }
     tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
@@ -89,7 +94,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 tx.send(VEHICLE, &massest::mavlink::flight_log::heartbeat(false))
                     .await?;
                 if a.calibration_flight && k == 0 {
-                    tx.send(GCS, &calibration_command(a.mass, 191)).await?;
+                    tx.send(GCS, &calibration_command(a.mass, component))
+                        .await?;
                 }
                 fly(&mut tx, &s, &LogOptions::default(), a.speed, &clock).await?;
             }

@@ -1,0 +1,141 @@
+//! Everything that goes out: frames to the vehicle's link and the output
+//! links (signed where a key is set), the latest estimate at 2 Hz as
+//! NAMED_VALUE_FLOAT, texts held until the vehicle is known, the 1 Hz
+//! HEARTBEAT.
+
+use super::link::Conn;
+use super::signing::Signer;
+use crate::detect::Severity;
+use crate::mavlink::dialect::MavMessage;
+use crate::mavlink::encode;
+use crate::pipeline::Output;
+use ::mavlink::AsyncMavConnection;
+use std::time::Duration;
+use tokio::time::Instant;
+
+/// The outgoing side of the daemon.
+pub struct Publisher {
+    link: Option<Conn>,
+    outputs: Vec<Conn>,
+    component_id: u8,
+    seq: u8,
+    signer: Option<Signer>,
+    /// Sends that failed.
+    pub send_errors: u64,
+    /// The latest estimate worth publishing.
+    pub latest: Option<Output>,
+    pending_texts: Vec<(Severity, String)>,
+    next_heartbeat: Instant,
+    next_values: Instant,
+}
+
+impl Publisher {
+    /// A publisher as `component_id`, to `outputs` besides the vehicle's link.
+    pub fn new(component_id: u8, outputs: Vec<Conn>, signer: Option<Signer>, now: Instant) -> Self {
+        Self {
+            link: None,
+            outputs,
+            component_id,
+            seq: 0,
+            signer,
+            send_errors: 0,
+            latest: None,
+            pending_texts: Vec::new(),
+            next_heartbeat: now,
+            next_values: now,
+        }
+    }
+
+    /// The signer, if signing is on.
+    pub fn signer(&self) -> Option<&Signer> {
+        self.signer.as_ref()
+    }
+
+    /// Our component id.
+    pub fn component_id(&self) -> u8 {
+        self.component_id
+    }
+
+    /// The vehicle's link of this session (None between sessions).
+    pub fn set_link(&mut self, link: Option<Conn>) {
+        self.link = link;
+    }
+
+    /// Sends `msg` as the vehicle's system `system` to every link.
+    pub async fn send(&mut self, system: u8, msg: &MavMessage) {
+        let header = ::mavlink::MavHeader {
+            system_id: system.into(),
+            component_id: self.component_id,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        let signed = self.signer.as_ref().map(|s| s.sign(header, msg));
+        for c in self.link.iter().chain(&self.outputs) {
+            let r = match &signed {
+                Some(raw) => c.send_raw(raw).await,
+                None => c.send(&header, msg).await,
+            };
+            if let Err(e) = r {
+                self.send_errors += 1;
+                tracing::debug!("send: {e}");
+            }
+        }
+    }
+
+    /// A text now, or once the vehicle is known.
+    pub async fn text(&mut self, system: Option<u8>, sev: Severity, text: String) {
+        match system {
+            Some(s) => self.send(s, &encode::status_text(sev, &text)).await,
+            None => self.pending_texts.push((sev, text)),
+        }
+    }
+
+    /// Sends the texts held back, the heartbeat and the values when due;
+    /// true when a heartbeat went out.
+    pub async fn periodic(
+        &mut self,
+        system: u8,
+        now: Instant,
+        started: Instant,
+        stale: bool,
+    ) -> bool {
+        for (sev, text) in std::mem::take(&mut self.pending_texts) {
+            self.send(system, &encode::status_text(sev, &text)).await;
+        }
+        let beat = now >= self.next_heartbeat;
+        if beat {
+            self.next_heartbeat = now + Duration::from_secs(1);
+            self.send(system, &encode::heartbeat()).await;
+        }
+        if now >= self.next_values {
+            self.next_values = now + Duration::from_millis(500);
+            let ms = (now - started).as_millis() as u32;
+            self.values(system, ms, stale).await;
+        }
+        beat
+    }
+
+    /// MASS, MASS_SD, DMASS, MASS_EKF of the latest estimate; NaN once
+    /// when stale, then nothing until data returns.
+    async fn values(&mut self, system: u8, time_boot_ms: u32, stale: bool) {
+        let Some(out) = self.latest.clone() else {
+            return;
+        };
+        let values = [
+            ("MASS", out.mass.map(|m| m.mass)),
+            ("MASS_SD", out.mass.map(|m| m.sd())),
+            ("DMASS", out.change_kg),
+            ("MASS_EKF", out.mass_ekf.map(|m| m.mass)),
+        ];
+        for (name, v) in values {
+            if let Some(v) = v {
+                let v = if stale { f64::NAN } else { v };
+                self.send(system, &encode::named_value(name, v, time_boot_ms))
+                    .await;
+            }
+        }
+        if stale {
+            self.latest = None;
+        }
+    }
+}

@@ -1,0 +1,221 @@
+//! `massest demo`, the embedded default, as library code: the daemon on
+//! loopback UDP with the given configuration, and a simulated vehicle
+//! (real MAVLink frames of the paper scenario) that a ground station tells
+//! with MAV_CMD_USER_1 that its first flight is a calibration flight at
+//! the reference mass; it flies it, then flies 60 s picking up 127 g at
+//! 25 s. What the daemon publishes comes out as a ground station shows it,
+//! one line at a time through `print`.
+
+pub mod ground_station;
+pub mod vehicle;
+
+use crate::config::Config;
+use crate::daemon::link::{Conn, LinkSpec};
+use crate::daemon::{self, DaemonError, DaemonOptions, Report};
+use crate::mavlink::dialect::MavMessage;
+use crate::mavlink::flight_log::{LogOptions, heartbeat};
+use crate::sim::{PayloadStep, Scenario};
+use ground_station::{Seen, Station};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+use thiserror::Error;
+use tokio::sync::watch;
+use vehicle::{GCS, Sender, VEHICLE, calibration_command, fly};
+
+/// The payload the second flight picks up.
+pub const PAYLOAD: PayloadStep = PayloadStep {
+    at_s: 25.0,
+    kg: 0.127,
+};
+/// Time on the ground before each take-off, s.
+const GROUND_S: f64 = 5.0;
+/// The longest the demo waits for an answer of the daemon, s of wall time.
+const ANSWER_S: u64 = 30;
+
+/// Why the demo could not run.
+#[derive(Debug, Error)]
+pub enum DemoError {
+    /// A socket or directory.
+    #[error("{what}: {source}")]
+    Io {
+        /// What was being done.
+        what: &'static str,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The daemon stopped with an error.
+    #[error("the daemon: {0}")]
+    Daemon(#[from] DaemonError),
+    /// The daemon did not answer in time.
+    #[error("waiting for {0}: no answer within {ANSWER_S} s")]
+    Timeout(&'static str),
+}
+
+fn io(what: &'static str) -> impl FnOnce(std::io::Error) -> DemoError {
+    move |source| DemoError::Io { what, source }
+}
+
+/// The demo's settings.
+#[derive(Clone)]
+pub struct DemoOptions {
+    /// Speed-up of the simulated vehicle over real time.
+    pub speed: f64,
+    /// Seed of the simulated flights.
+    pub seed: u64,
+    /// Where the lines go.
+    pub print: Arc<dyn Fn(String) + Send + Sync>,
+}
+
+/// What the demo saw at the end.
+#[derive(Debug, Clone)]
+pub struct DemoReport {
+    /// The daemon's counters.
+    pub daemon: Report,
+    /// Alerts the ground station received.
+    pub alerts: u64,
+}
+
+/// Runs the demo to the end of the second flight.
+pub async fn run(cfg: Config, opts: DemoOptions) -> Result<DemoReport, DemoError> {
+    let print = opts.print.clone();
+    let dir = std::env::temp_dir().join(format!("massest-demo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(io("creating the demo's directory"))?;
+    let socket = std::net::UdpSocket::bind("127.0.0.1:0").map_err(io("binding a loopback port"))?;
+    let port = socket.local_addr().map_err(io("the loopback port"))?.port();
+    let comp = cfg.daemon.component_id;
+    let m_ref = cfg.vehicle.reference_mass_kg;
+    print(format!(
+        "massest demo: daemon on udpin:127.0.0.1:{port} (embedded configuration: limit {:.2} kg at {:.0} %, {:.0} s window),\nsimulated vehicle at {}x real time; the daemon publishes its values at 2 Hz of wall time, alerts at once",
+        cfg.alerts.max_mass_kg,
+        cfg.alerts.confidence * 100.0,
+        cfg.estimator.window_s,
+        opts.speed
+    ));
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let dopts = DaemonOptions {
+        config: cfg,
+        link: LinkSpec::UdpIn(socket),
+        status_file: None,
+        calibration_path: Some(dir.join("calibration.json")),
+        notify_systemd: false,
+    };
+    let daemon = tokio::spawn(daemon::run(dopts, async move {
+        let _ = stop_rx.await;
+    }));
+    let conn: Conn = Arc::new(
+        ::mavlink::connect_async::<MavMessage>(&format!("udpout:127.0.0.1:{port}"))
+            .await
+            .map_err(io("connecting the simulated vehicle"))?,
+    );
+    let clock = Arc::new(AtomicU64::new(0));
+    let (seen_tx, mut seen_rx) = watch::channel(Seen::default());
+    let truth = Arc::new(AtomicU64::new(m_ref.to_bits()));
+    let gcs = tokio::spawn(ground_station::run(
+        Station {
+            conn: conn.clone(),
+            daemon_component: comp,
+            clock_us: clock.clone(),
+            ground_s: GROUND_S,
+            truth: truth.clone(),
+            print: print.clone(),
+        },
+        seen_tx,
+    ));
+    let mut tx = Sender::new(conn.clone());
+    let log = LogOptions {
+        ground_s: GROUND_S,
+        ..LogOptions::default()
+    };
+
+    // be heard, then the ground station's command
+    let heard = async {
+        loop {
+            tx.send(VEHICLE, &heartbeat(false)).await?;
+            if seen_rx.borrow().daemon_heartbeats > 0 {
+                return Ok::<(), std::io::Error>(());
+            }
+            let _ = tokio::time::timeout(Duration::from_millis(200), seen_rx.changed()).await;
+        }
+    };
+    tokio::time::timeout(Duration::from_secs(10), heard)
+        .await
+        .map_err(|_| DemoError::Timeout("the daemon's heartbeat"))?
+        .map_err(io("sending to the daemon"))?;
+    tx.send(GCS, &calibration_command(m_ref, comp))
+        .await
+        .map_err(io("sending the calibration command"))?;
+    wait_for(
+        &mut seen_rx,
+        |s| s.calibration_acked,
+        "the calibration command's COMMAND_ACK",
+    )
+    .await?;
+
+    print(format!(
+        "\nflight 1: calibration flight at {m_ref:.3} kg, 55 s, roll and pitch manoeuvres"
+    ));
+    let mut cal = Scenario::paper(m_ref, opts.seed);
+    cal.pitch = true;
+    clock.store(0, Ordering::Relaxed);
+    fly(&mut tx, &cal, &log, opts.speed, &clock)
+        .await
+        .map_err(io("flying the calibration flight"))?;
+    wait_for(&mut seen_rx, |s| s.calibrated, "the calibration").await?;
+
+    print(format!(
+        "\nflight 2: 60 s at {m_ref:.3} kg, picks up {:.3} kg at {:.0} s (time since take-off)",
+        PAYLOAD.kg, PAYLOAD.at_s
+    ));
+    let mut s = Scenario::paper(m_ref, opts.seed.wrapping_add(1)).with_duration(60.0);
+    s.pitch = true;
+    s.payload = Some(PAYLOAD);
+    clock.store(0, Ordering::Relaxed);
+    let (truth2, clock2) = (truth.clone(), clock.clone());
+    let watcher = tokio::spawn(async move {
+        // keeps the ground station's truth column right
+        loop {
+            let t = clock2.load(Ordering::Relaxed) as f64 * 1e-6 - GROUND_S;
+            let m = if t >= PAYLOAD.at_s {
+                m_ref + PAYLOAD.kg
+            } else {
+                m_ref
+            };
+            truth2.store(m.to_bits(), Ordering::Relaxed);
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    });
+    fly(&mut tx, &s, &log, opts.speed, &clock)
+        .await
+        .map_err(io("flying the second flight"))?;
+    watcher.abort();
+    let _ = stop_tx.send(());
+    let report = daemon.await.map_err(|e| DemoError::Io {
+        what: "the daemon task",
+        source: std::io::Error::other(e),
+    })??;
+    gcs.abort();
+    let alerts = seen_rx.borrow().alerts;
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(DemoReport {
+        daemon: report,
+        alerts,
+    })
+}
+
+async fn wait_for(
+    rx: &mut watch::Receiver<Seen>,
+    done: impl Fn(&Seen) -> bool,
+    what: &'static str,
+) -> Result<(), DemoError> {
+    let wait = async {
+        loop {
+            if done(&rx.borrow()) || rx.changed().await.is_err() {
+                return;
+            }
+        }
+    };
+    tokio::time::timeout(Duration::from_secs(ANSWER_S), wait)
+        .await
+        .map_err(|_| DemoError::Timeout(what))
+}

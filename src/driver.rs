@@ -1,0 +1,216 @@
+//! The one estimator driver: timed, decoded input in (flight samples and
+//! the events that matter), outputs, alerts and calibrations out. Replay,
+//! calibrate, the demo and the daemon only feed it and print or send what
+//! it gives, so a replay decides exactly as the daemon.
+//!
+//! It owns what used to be copied into each of them: building the
+//! [`Pipeline`] at the measured sample time (and rebuilding it at a flight
+//! break when the IMU rate changed), the breaks themselves, the capture of
+//! a calibration flight, and switching to the new calibration it gives.
+//! Pure: no I/O, no clock of its own, no threads.
+
+use crate::calibrate::{CalibrateConfig, Capture, from_ratios};
+use crate::calibration::Calibration;
+use crate::detect::Severity;
+use crate::drag_law::DragLaw;
+use crate::ingest::FlightSample;
+use crate::pipeline::{Output, Pipeline, PipelineConfig};
+
+/// A measured IMU period that differs from the pipeline's by more than
+/// this (relative) rebuilds the pipeline at the next flight break.
+const PERIOD_TOLERANCE: f64 = 0.01;
+
+/// What the driver is fed, in time order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Input {
+    /// A gated flight sample (its `sensor_s` is the pipeline's clock).
+    Sample(FlightSample),
+    /// The vehicle disarmed at `unix_s` (wall or log time): a flight ended.
+    Disarmed {
+        /// Seconds since the Unix epoch.
+        unix_s: u64,
+    },
+    /// The coming flight is a calibration flight at `mass_kg`.
+    CalibrationStart {
+        /// The known mass, kg.
+        mass_kg: f64,
+        /// The capture ends (and is calibrated) at the next disarm; false
+        /// keeps capturing until [`Driver::take_capture`] (a whole log).
+        until_disarmed: bool,
+    },
+    /// The announced calibration flight is off.
+    CalibrationCancel,
+}
+
+/// What the driver gives.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// A re-solve (sensor time in `t_s`).
+    Output(Box<Output>),
+    /// A message for the pilot.
+    Text(Severity, String),
+    /// A calibration flight gave this calibration; the driver uses it from
+    /// the next sample on (the caller saves it).
+    Calibrated(Box<Calibration>),
+}
+
+/// The driver's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DriverConfig {
+    /// The pipeline (it runs at the measured IMU period).
+    pub pipeline: PipelineConfig,
+    /// Calibration flights.
+    pub calibrate: CalibrateConfig,
+}
+
+/// The running driver.
+#[derive(Debug, Clone)]
+pub struct Driver {
+    cfg: DriverConfig,
+    laws: Option<Vec<DragLaw>>,
+    pipeline: Option<Pipeline>,
+    setup_error: Option<String>,
+    /// The flight being captured, and whether a disarm ends it.
+    capture: Option<(Capture, bool)>,
+    events: Vec<Event>,
+}
+
+impl Driver {
+    /// A driver with the calibration in use (None: ratios only).
+    pub fn new(cfg: DriverConfig, calibration: Option<&Calibration>) -> Self {
+        Self {
+            cfg,
+            laws: calibration.map(|c| c.laws()),
+            pipeline: None,
+            setup_error: None,
+            capture: None,
+            events: Vec::new(),
+        }
+    }
+
+    /// Feeds one input; returns what it produced (in order).
+    pub fn feed(&mut self, input: Input) -> std::vec::Drain<'_, Event> {
+        match input {
+            Input::Sample(s) => self.sample(&s),
+            Input::Disarmed { unix_s } => self.disarmed(unix_s),
+            Input::CalibrationStart {
+                mass_kg,
+                until_disarmed,
+            } => {
+                self.capture = Some((Capture::new(mass_kg), until_disarmed));
+                if until_disarmed {
+                    self.say(
+                        Severity::Info,
+                        format!("Calibration flight at {mass_kg:.3} kg: fly it"),
+                    );
+                }
+            }
+            Input::CalibrationCancel => {
+                if self.capture.take().is_some() {
+                    self.say(Severity::Info, "Calibration flight cancelled".into());
+                }
+            }
+        }
+        self.events.drain(..)
+    }
+
+    /// The pipeline (None before the first flight sample, or when the
+    /// settings were refused: see [`Driver::setup_error`]).
+    pub fn pipeline(&self) -> Option<&Pipeline> {
+        self.pipeline.as_ref()
+    }
+
+    /// The sensor time of the sample expected to close the next block
+    /// (None before a pipeline exists: hand samples over at once).
+    pub fn next_decision_s(&self) -> Option<f64> {
+        self.pipeline.as_ref().map(Pipeline::next_decision_s)
+    }
+
+    /// Why no pipeline could be built, if so.
+    pub fn setup_error(&self) -> Option<&str> {
+        self.setup_error.as_deref()
+    }
+
+    /// The capture so far, ending it (a whole log as a calibration flight).
+    pub fn take_capture(&mut self) -> Option<Capture> {
+        self.capture.take().map(|(c, _)| c)
+    }
+
+    fn say(&mut self, sev: Severity, text: String) {
+        self.events.push(Event::Text(sev, text));
+    }
+
+    fn axes(&self) -> usize {
+        self.laws.as_ref().map_or(2, |l| l.len())
+    }
+
+    fn sample(&mut self, s: &FlightSample) {
+        if let Some((c, _)) = self.capture.as_mut() {
+            c.push(s);
+        }
+        if self.setup_error.is_some() {
+            return;
+        }
+        let off = self.pipeline.as_ref().is_some_and(|p| {
+            ((s.period_s - p.sample_time()) / p.sample_time()).abs() > PERIOD_TOLERANCE
+        });
+        if self.pipeline.is_none() || (off && s.new_segment) {
+            let history = self.pipeline.take();
+            let pc = self.cfg.pipeline.clone();
+            match Pipeline::new(pc, s.period_s, self.axes(), self.laws.clone()) {
+                Ok(mut p) => {
+                    if let Some(h) = history {
+                        // a new IMU rate, the same vehicle: keep what it flew
+                        p.continue_from(h);
+                    }
+                    self.pipeline = Some(p);
+                }
+                Err(e) => {
+                    self.setup_error = Some(e.to_string());
+                    return;
+                }
+            }
+        }
+        let axes = self.axes();
+        let Some(p) = self.pipeline.as_mut() else {
+            return;
+        };
+        if s.new_segment {
+            p.break_segment();
+        }
+        if let Some(out) = p.push(s.sensor_s, &s.axes[..axes]) {
+            self.events.push(Event::Output(Box::new(out)));
+        }
+    }
+
+    fn disarmed(&mut self, unix_s: u64) {
+        if let Some(p) = self.pipeline.as_mut() {
+            p.break_segment();
+        }
+        if !self.capture.as_ref().is_some_and(|(_, until)| *until) {
+            return;
+        }
+        let Some((c, _)) = self.capture.take() else {
+            return;
+        };
+        let made = c
+            .ratios("calibration flight", &self.cfg.calibrate)
+            .and_then(|r| from_ratios(vec![r], &self.cfg.calibrate, unix_s));
+        match made {
+            Ok(cal) => {
+                let roll = &cal.axes["roll"];
+                let text = format!(
+                    "Calibrated: lambda {:.3} N s/m at {:.3} kg",
+                    roll.lambda_ns_m,
+                    c.mass_kg()
+                );
+                self.say(Severity::Info, text);
+                self.laws = Some(cal.laws());
+                // the next flight starts a pipeline on the new laws
+                self.pipeline = None;
+                self.events.push(Event::Calibrated(Box::new(cal)));
+            }
+            Err(e) => self.say(Severity::Warning, format!("Calibration failed: {e}")),
+        }
+    }
+}

@@ -1,0 +1,5 @@
+//! Fixtures the integration tests share (not part of the shipped library).
+
+// each test crate uses its own part of the corpus
+#[allow(dead_code)]
+pub mod corpus;
