@@ -88,6 +88,8 @@ pub struct DaemonConfig {
     pub queue_capacity: u64,
     /// s.
     pub log_interval_s: f64,
+    /// ms.
+    pub udp_drain_ms: u64,
 }
 
 /// `[signing]`.
@@ -277,7 +279,14 @@ impl Config {
     pub fn validate(&self) -> Result<(), ConfigError> {
         let d = &self.daemon;
         let i = &self.input;
-        let checks: [(&'static str, f64, f64, f64, &'static str); 32] = [
+        let checks: [(&'static str, f64, f64, f64, &'static str); 33] = [
+            (
+                "daemon.udp_drain_ms",
+                self.daemon.udp_drain_ms as f64,
+                1.0,
+                200.0,
+                "[1, 200]",
+            ),
             (
                 "input.max_rate_hz",
                 i.max_rate_hz,

@@ -17,7 +17,7 @@ use crate::ingest::FlightSample;
 use crate::pipeline::{Output, Pipeline, PipelineConfig};
 
 /// A measured IMU period that differs from the pipeline's by more than
-/// this (relative) rebuilds the pipeline at the next flight break.
+/// this (relative) ends the segment and rebuilds the pipeline at it.
 const PERIOD_TOLERANCE: f64 = 0.01;
 
 /// What the driver is fed, in time order.
@@ -151,10 +151,12 @@ impl Driver {
         if self.setup_error.is_some() {
             return;
         }
+        // the IMU rate changed (a new stream interval, another IMU): the
+        // model's discretisation changed, so the segment ends here
         let off = self.pipeline.as_ref().is_some_and(|p| {
             ((s.period_s - p.sample_time()) / p.sample_time()).abs() > PERIOD_TOLERANCE
         });
-        if self.pipeline.is_none() || (off && s.new_segment) {
+        if self.pipeline.is_none() || off {
             let history = self.pipeline.take();
             let pc = self.cfg.pipeline.clone();
             match Pipeline::new(pc, s.period_s, self.axes(), self.laws.clone()) {
@@ -175,7 +177,7 @@ impl Driver {
         let Some(p) = self.pipeline.as_mut() else {
             return;
         };
-        if s.new_segment {
+        if s.new_segment && !off {
             p.break_segment();
         }
         if let Some(out) = p.push(s.sensor_s, &s.axes[..axes]) {
@@ -212,5 +214,85 @@ impl Driver {
             }
             Err(e) => self.say(Severity::Warning, format!("Calibration failed: {e}")),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::settings;
+    use crate::sim::{Scenario, simulate};
+
+    fn driver() -> Driver {
+        Driver::new(settings::driver(&settings::defaults()), None)
+    }
+
+    /// GIVEN 30 s at 200 Hz, then the stream at 100 Hz without a gap WHEN
+    /// fed THEN the pipeline runs at the new period from the change on,
+    /// the first part kept as a segment of its own.
+    #[test]
+    fn a_new_imu_rate_ends_the_segment_and_rebuilds() {
+        let mut d = driver();
+        let f = simulate(&Scenario::paper(0.455, 5).with_duration(30.0)).samples();
+        let t_end = f.last().unwrap().sensor_s;
+        for s in &f {
+            d.feed(Input::Sample(*s)).for_each(drop);
+        }
+        assert_eq!(d.pipeline().unwrap().sample_time(), 0.005);
+        for s in f.iter().step_by(2) {
+            let mut s = *s;
+            s.period_s = 0.01;
+            s.sensor_s += t_end + 0.01;
+            s.new_segment = false;
+            d.feed(Input::Sample(s)).for_each(drop);
+        }
+        let p = d.pipeline().unwrap();
+        assert_eq!(p.sample_time(), 0.01);
+        assert_eq!(p.segments().len(), 2, "{:?}", p.segments());
+    }
+
+    /// GIVEN a calibration flight announced WHEN it is cancelled THEN the
+    /// disarm calibrates nothing; WHEN flown to its disarm THEN a
+    /// calibration comes out, and the next flight uses it.
+    #[test]
+    fn calibration_flight_start_cancel_and_end() {
+        let mut cal = Scenario::paper(0.455, 6);
+        cal.pitch = true;
+        let flight = simulate(&cal).samples();
+        let start = Input::CalibrationStart {
+            mass_kg: 0.455,
+            until_disarmed: true,
+        };
+        let mut d = driver();
+        let ev: Vec<Event> = d.feed(start).collect();
+        assert!(matches!(&ev[..], [Event::Text(Severity::Info, t)] if t.contains("0.455")));
+        let ev: Vec<Event> = d.feed(Input::CalibrationCancel).collect();
+        assert!(matches!(&ev[..], [Event::Text(_, t)] if t.contains("cancelled")));
+        for s in &flight {
+            d.feed(Input::Sample(*s)).for_each(drop);
+        }
+        let ev: Vec<Event> = d.feed(Input::Disarmed { unix_s: 7 }).collect();
+        assert!(ev.is_empty(), "{ev:?}");
+
+        d.feed(start).for_each(drop);
+        for s in &flight {
+            d.feed(Input::Sample(*s)).for_each(drop);
+        }
+        let ev: Vec<Event> = d.feed(Input::Disarmed { unix_s: 7 }).collect();
+        let cal = ev.iter().find_map(|e| match e {
+            Event::Calibrated(c) => Some(c),
+            _ => None,
+        });
+        assert_eq!(cal.map(|c| c.created_unix_s), Some(7), "{ev:?}");
+        let mut masses = Vec::new();
+        for s in simulate(&Scenario::paper(0.455, 8).with_duration(20.0)).samples() {
+            for e in d.feed(Input::Sample(s)) {
+                if let Event::Output(o) = e {
+                    masses.extend(o.mass);
+                }
+            }
+        }
+        let m = masses.last().expect("a mass on the new calibration");
+        assert!((m.mass - 0.455).abs() < 4.0 * m.sd(), "{m:?}");
     }
 }

@@ -93,6 +93,9 @@ impl Harness {
         status: Option<PathBuf>,
     ) -> Self {
         let (stop_tx, stop_rx) = oneshot::channel::<()>();
+        let mut config = config;
+        // the vehicle flies at 25x: read the link as often in flight time
+        config.daemon.udp_drain_ms = 4;
         let opts = DaemonOptions {
             config,
             link,

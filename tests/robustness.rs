@@ -98,8 +98,11 @@ async fn every_case_sent_as_datagrams_to_the_daemon() {
         let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
         let addr = sock.local_addr().unwrap();
         let (stop, rx) = tokio::sync::oneshot::channel::<()>();
+        let mut config = Config::load(None).unwrap();
+        // sent at about 40x real time: the link is read as often in log time
+        config.daemon.udp_drain_ms = 2;
         let opts = DaemonOptions {
-            config: Config::load(None).unwrap(),
+            config,
             link: LinkSpec::UdpIn(sock),
             status_file: Some(status.clone()),
             calibration_path: Some(cal_path.clone()),

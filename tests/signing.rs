@@ -43,6 +43,8 @@ fn start(d: &Path, require: bool) -> Running {
     let mut config = Config::load(None).unwrap();
     config.signing.key_file = key_file(d, 0o600).display().to_string();
     config.signing.require_signed = require;
+    // frames come faster than real time
+    config.daemon.udp_drain_ms = 2;
     let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
     let port = sock.local_addr().unwrap().port();
     let status = d.join("status.json");

@@ -1,25 +1,59 @@
 //! Links to the vehicle: `udpin:`, `udpout:`, `tcpin:`, `tcpout:` and
-//! `serial:PORT:BAUD`, opened with the mavlink crate's async connections.
+//! `serial:PORT:BAUD`; TCP and serial through the mavlink crate's async
+//! connections, UDP through [`UdpLink`] (read on a timer).
 //!
-//! Designed around two properties of the crate's UDP server mode: `udpin`
-//! answers the last peer it heard from, and a send before the first
-//! datagram is silently dropped. So nothing is sent before the vehicle has
-//! been heard, and a ground station should not share massest's input port
-//! (give it an output link, or let the router forward). `tcpin` accepts one
+//! UDP keeps the crate's server-mode semantics: `udpin` answers the last
+//! peer it heard from, and a send before the first datagram goes nowhere.
+//! So nothing is sent before the vehicle has been heard, and a ground
+//! station should not share massest's input port (give it an output link,
+//! or let the router forward). `tcpin` accepts one
 //! client at a time and listens again when it leaves; `tcpout` and `serial`
 //! reconnect with a back-off.
 
+use super::udp::UdpLink;
 use crate::mavlink::dialect::MavMessage;
 use ::mavlink::error::MessageReadError;
-use ::mavlink::{
-    AsyncConnectable, AsyncConnection, AsyncMavConnection, MavlinkVersion, TcpConfig, UdpConfig,
-    UdpMode,
-};
+use ::mavlink::{AsyncConnectable, AsyncConnection, AsyncMavConnection, MavlinkVersion, TcpConfig};
 use std::io;
 use std::sync::Arc;
 
 /// A connection to share between the receive task and the senders.
 pub type Conn = Arc<AsyncConnection<MavMessage>>;
+
+/// An open link: a stream (TCP, serial) through the mavlink crate's async
+/// connection, or UDP read on a timer ([`UdpLink`]).
+#[derive(Clone)]
+pub enum VehicleLink {
+    /// TCP or serial.
+    Stream(Conn),
+    /// `udpin` or `udpout`.
+    Udp(Arc<UdpLink>),
+}
+
+impl VehicleLink {
+    /// Sends one message (or the signed frame of it).
+    pub async fn send(
+        &self,
+        header: &::mavlink::MavHeader,
+        msg: &MavMessage,
+        signed: Option<&::mavlink::MAVLinkMessageRaw>,
+    ) -> io::Result<()> {
+        match (self, signed) {
+            (Self::Udp(u), Some(raw)) => u.send_raw(raw),
+            (Self::Udp(u), None) => u.send(*header, msg),
+            (Self::Stream(c), Some(raw)) => c
+                .send_raw(raw)
+                .await
+                .map(|_| ())
+                .map_err(|e| io::Error::other(e.to_string())),
+            (Self::Stream(c), None) => c
+                .send(header, msg)
+                .await
+                .map(|_| ())
+                .map_err(|e| io::Error::other(e.to_string())),
+        }
+    }
+}
 
 /// Where a link goes.
 #[derive(Debug)]
@@ -59,18 +93,25 @@ impl Link {
     }
 
     /// Opens (or, for `tcpin`, waits for the next client of) the link.
-    pub async fn open(&mut self) -> io::Result<Conn> {
-        let mut conn: AsyncConnection<MavMessage> = match &self.spec {
-            LinkSpec::UdpIn(sock) => {
-                if self.udp_used {
-                    return Err(io::Error::other("UDP link already open"));
-                }
-                self.udp_used = true;
-                let sock = sock.try_clone()?;
-                UdpConfig::from_socket(sock, UdpMode::Udpin)?
-                    .connect_async::<MavMessage>()
-                    .await?
+    pub async fn open(&mut self) -> io::Result<VehicleLink> {
+        let udp = match &self.spec {
+            LinkSpec::UdpIn(_) => true,
+            LinkSpec::Address(a) => a.starts_with("udp"),
+            LinkSpec::TcpIn(_) => false,
+        };
+        if udp {
+            if self.udp_used {
+                return Err(io::Error::other("UDP link already open"));
             }
+            self.udp_used = true;
+            let link = match &self.spec {
+                LinkSpec::UdpIn(sock) => UdpLink::udpin(sock.try_clone()?)?,
+                LinkSpec::Address(a) => UdpLink::open(a)?,
+                LinkSpec::TcpIn(_) => return Err(io::Error::other("tcpin is not UDP")),
+            };
+            return Ok(VehicleLink::Udp(Arc::new(link)));
+        }
+        let mut conn: AsyncConnection<MavMessage> = match &self.spec {
             LinkSpec::TcpIn(l) => {
                 if self.listener.is_none() {
                     let std = l.try_clone()?;
@@ -86,17 +127,12 @@ impl Link {
                 }
                 self.accept().await?
             }
-            LinkSpec::Address(a) => {
-                if a.starts_with("udp") && self.udp_used {
-                    return Err(io::Error::other("UDP link already open"));
-                }
-                self.udp_used = a.starts_with("udp");
-                ::mavlink::connect_async::<MavMessage>(a).await?
-            }
+            LinkSpec::Address(a) => ::mavlink::connect_async::<MavMessage>(a).await?,
+            LinkSpec::UdpIn(_) => return Err(io::Error::other("udpin is opened above")),
         };
         conn.set_protocol_version(MavlinkVersion::V2);
         conn.set_allow_recv_any_version(true);
-        Ok(Arc::new(conn))
+        Ok(VehicleLink::Stream(Arc::new(conn)))
     }
 
     async fn accept(&mut self) -> io::Result<AsyncConnection<MavMessage>> {

@@ -21,6 +21,7 @@ pub mod publisher;
 mod session;
 pub mod signing;
 pub mod status;
+pub mod udp;
 pub mod vehicle;
 
 use crate::calibration::Calibration;
@@ -151,7 +152,7 @@ pub async fn run(
     tokio::pin!(shutdown);
     let mut first = true;
     loop {
-        let conn = tokio::select! {
+        let opened = tokio::select! {
             c = link.open() => match c {
                 Ok(c) => c,
                 Err(source) if first => return Err(DaemonError::Link { link: name, source }),
@@ -172,7 +173,7 @@ pub async fn run(
             }
             first = false;
         }
-        let ended = session.run(&conn, &mut ev_rx, &mut shutdown).await;
+        let ended = session.run(&opened, &mut ev_rx, &mut shutdown).await;
         if ended == Ended::Shutdown || !link.reconnects() {
             break;
         }

@@ -3,20 +3,19 @@
 //! NAMED_VALUE_FLOAT, texts held until the vehicle is known, the 1 Hz
 //! HEARTBEAT.
 
-use super::link::Conn;
+use super::link::VehicleLink;
 use super::signing::Signer;
 use crate::detect::Severity;
 use crate::mavlink::dialect::MavMessage;
 use crate::mavlink::encode;
 use crate::pipeline::Output;
-use ::mavlink::AsyncMavConnection;
 use std::time::Duration;
 use tokio::time::Instant;
 
 /// The outgoing side of the daemon.
 pub struct Publisher {
-    link: Option<Conn>,
-    outputs: Vec<Conn>,
+    link: Option<VehicleLink>,
+    outputs: Vec<VehicleLink>,
     component_id: u8,
     seq: u8,
     signer: Option<Signer>,
@@ -31,7 +30,12 @@ pub struct Publisher {
 
 impl Publisher {
     /// A publisher as `component_id`, to `outputs` besides the vehicle's link.
-    pub fn new(component_id: u8, outputs: Vec<Conn>, signer: Option<Signer>, now: Instant) -> Self {
+    pub fn new(
+        component_id: u8,
+        outputs: Vec<VehicleLink>,
+        signer: Option<Signer>,
+        now: Instant,
+    ) -> Self {
         Self {
             link: None,
             outputs,
@@ -57,7 +61,7 @@ impl Publisher {
     }
 
     /// The vehicle's link of this session (None between sessions).
-    pub fn set_link(&mut self, link: Option<Conn>) {
+    pub fn set_link(&mut self, link: Option<VehicleLink>) {
         self.link = link;
     }
 
@@ -71,11 +75,7 @@ impl Publisher {
         self.seq = self.seq.wrapping_add(1);
         let signed = self.signer.as_ref().map(|s| s.sign(header, msg));
         for c in self.link.iter().chain(&self.outputs) {
-            let r = match &signed {
-                Some(raw) => c.send_raw(raw).await,
-                None => c.send(&header, msg).await,
-            };
-            if let Err(e) = r {
+            if let Err(e) = c.send(&header, msg, signed.as_ref()).await {
                 self.send_errors += 1;
                 tracing::debug!("send: {e}");
             }

@@ -6,11 +6,12 @@
 
 use super::Report;
 use super::estimator::{EstimatorEvent, NextDecision};
-use super::link::{self, Conn, Received};
+use super::link::{self, Received, VehicleLink};
 use super::mailbox::{Mailbox, Timed};
 use super::publisher::Publisher;
 use super::signing::Verdict;
 use super::status::{Status, StatusFile};
+use super::udp;
 use super::vehicle::VehicleState;
 use crate::config::{Config, ImuSource, LandAction};
 use crate::detect::Severity;
@@ -97,49 +98,80 @@ impl Session {
     /// Runs one link's session until it closes or `shutdown` resolves.
     pub async fn run(
         &mut self,
-        conn: &Conn,
+        link: &VehicleLink,
         events: &mut mpsc::UnboundedReceiver<EstimatorEvent>,
         shutdown: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
     ) -> Ended {
-        let (tx, mut rx) = mpsc::channel(8192);
-        let rconn = conn.clone();
-        let receiver = tokio::spawn(async move {
-            loop {
-                let r = link::receive(&rconn).await;
-                let closed = matches!(r, Received::Closed(_));
-                if tx.send(r).await.is_err() || closed {
-                    break;
-                }
+        // a stream link is read by a task of its own; UDP by a thread that
+        // drains it on a timer (no wake-up per datagram: src/daemon/udp.rs)
+        let (tx, mut rx) = mpsc::channel::<Vec<Received>>(1024);
+        let receiver = match link {
+            VehicleLink::Stream(conn) => {
+                let rconn = conn.clone();
+                Some(tokio::spawn(async move {
+                    loop {
+                        let r = link::receive(&rconn).await;
+                        let closed = matches!(r, Received::Closed(_));
+                        if tx.send(vec![r]).await.is_err() || closed {
+                            break;
+                        }
+                    }
+                }))
             }
-        });
-        self.publisher.set_link(Some(conn.clone()));
+            VehicleLink::Udp(u) => {
+                let period = Duration::from_millis(self.cfg.daemon.udp_drain_ms);
+                if let Err(e) = udp::spawn_reader(u.clone(), period, tx) {
+                    tracing::error!("starting the UDP reader thread: {e}");
+                    return Ended::Closed;
+                }
+                None
+            }
+        };
+        self.publisher.set_link(Some(link.clone()));
         let mut tick = tokio::time::interval(TICK);
         tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-        let ended = loop {
+        let ended = 'session: loop {
             tokio::select! {
-                r = rx.recv() => match r {
-                    Some(Received::Frame(raw)) => self.on_frame(&raw).await,
-                    Some(Received::Bad) => self.status.messages.corrupt += 1,
-                    Some(Received::Closed(e)) => {
-                        tracing::warn!("link: {e}");
-                        break Ended::Closed;
+                batch = rx.recv() => {
+                    let Some(batch) = batch else { break Ended::Closed };
+                    // one clock reading per batch: its frames arrived
+                    // within one drain period
+                    let now = Instant::now();
+                    for r in batch {
+                        if let Some(e) = self.on_received(r, now).await {
+                            break 'session e;
+                        }
                     }
-                    None => break Ended::Closed,
-                },
+                }
                 Some(ev) = events.recv() => self.on_estimator(ev).await,
                 _ = tick.tick() => self.periodic().await,
                 _ = &mut *shutdown => break Ended::Shutdown,
             }
         };
-        receiver.abort();
+        if let Some(r) = receiver {
+            r.abort();
+        }
         self.hand_over();
         self.publisher.set_link(None);
         self.vehicle.link_up = false;
         ended
     }
 
+    /// One receive; `Some` when the link ended.
+    async fn on_received(&mut self, r: Received, now: Instant) -> Option<Ended> {
+        match r {
+            Received::Frame(raw) => self.on_frame(&raw, now).await,
+            Received::Bad => self.status.messages.corrupt += 1,
+            Received::Closed(e) => {
+                tracing::warn!("link: {e}");
+                return Some(Ended::Closed);
+            }
+        }
+        None
+    }
+
     /// Checks a frame's signature (counting what is dropped), then handles it.
-    async fn on_frame(&mut self, raw: &::mavlink::MAVLinkMessageRaw) {
+    async fn on_frame(&mut self, raw: &::mavlink::MAVLinkMessageRaw, now: Instant) {
         let verdict = match self.publisher.signer() {
             Some(s) => {
                 let v = s.verdict(raw);
@@ -161,14 +193,19 @@ impl Session {
             return;
         };
         let trusted = verdict.is_none_or(|v| v == Verdict::Valid);
-        self.on_message(h, &msg, trusted).await;
+        self.on_message(h, &msg, trusted, now).await;
     }
 
     /// `trusted`: validly signed, or no signing configured.
-    async fn on_message(&mut self, h: ::mavlink::MavHeader, msg: &MavMessage, trusted: bool) {
+    async fn on_message(
+        &mut self,
+        h: ::mavlink::MavHeader,
+        msg: &MavMessage,
+        trusted: bool,
+        now: Instant,
+    ) {
         self.report.messages += 1;
         self.status.messages.read += 1;
-        let now = Instant::now();
         let t_s = (now - self.started).as_secs_f64();
         match self
             .ingest

@@ -77,8 +77,11 @@ pub struct DemoReport {
 }
 
 /// Runs the demo to the end of the second flight.
-pub async fn run(cfg: Config, opts: DemoOptions) -> Result<DemoReport, DemoError> {
+pub async fn run(mut cfg: Config, opts: DemoOptions) -> Result<DemoReport, DemoError> {
     let print = opts.print.clone();
+    // the vehicle flies faster than real time: the UDP link is read as
+    // often in flight time as a real one is
+    cfg.daemon.udp_drain_ms = ((cfg.daemon.udp_drain_ms as f64 / opts.speed).round() as u64).max(1);
     let dir = std::env::temp_dir().join(format!("massest-demo-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(io("creating the demo's directory"))?;
     let socket = std::net::UdpSocket::bind("127.0.0.1:0").map_err(io("binding a loopback port"))?;
