@@ -15,6 +15,7 @@
 //! answer before a first datagram).
 
 pub mod estimator;
+pub mod handover;
 pub mod link;
 pub mod mailbox;
 pub mod publisher;
@@ -133,8 +134,7 @@ pub async fn run(
     let mut session = Session::new(
         cfg.clone(),
         Ingest::new(settings::reader(&cfg)),
-        mailbox.clone(),
-        next_decision,
+        handover::Handover::new(mailbox.clone(), next_decision),
         publisher,
         Status::new(calibration.is_some()),
         opts.status_file.clone().map(StatusFile::new),

@@ -2,12 +2,13 @@
 //! of samples for the estimator), estimator events out (alerts at once),
 //! and the periodic work (heartbeat, values at 2 Hz, stream requests, link
 //! and IMU watchdogs, status file, the counters line). Its parts each have
-//! one job: [`VehicleState`], [`Publisher`], [`Status`] and the mailbox.
+//! one job: [`VehicleState`], [`Publisher`], [`Status`] and the
+//! [`Handover`] to the estimator.
 
 use super::Report;
-use super::estimator::{EstimatorEvent, NextDecision};
+use super::estimator::EstimatorEvent;
+use super::handover::Handover;
 use super::link::{self, Received, VehicleLink};
-use super::mailbox::{Mailbox, Timed};
 use super::publisher::Publisher;
 use super::signing::Verdict;
 use super::status::{Status, StatusFile};
@@ -24,16 +25,12 @@ use crate::mavlink::dialect::{
 use crate::mavlink::encode;
 use ::mavlink::MessageData;
 use std::future::Future;
-use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
 /// The period of the session's own timer (watchdogs, heartbeat, values).
 const TICK: Duration = Duration::from_millis(250);
-/// Samples wait at most this long for their decision before they are
-/// handed over anyway (a stalled or slow IMU stream).
-const MAX_BATCH_AGE: Duration = Duration::from_millis(1500);
 
 #[derive(Debug, PartialEq, Eq)]
 pub(super) enum Ended {
@@ -45,8 +42,7 @@ pub(super) enum Ended {
 pub(super) struct Session {
     pub cfg: Config,
     pub ingest: Ingest,
-    pub mailbox: Arc<Mailbox>,
-    pub next_decision: Arc<NextDecision>,
+    pub handover: Handover,
     pub vehicle: VehicleState,
     pub publisher: Publisher,
     pub status: Status,
@@ -54,21 +50,15 @@ pub(super) struct Session {
     pub report: Report,
     pub started: Instant,
     pub notify: bool,
-    batch: Vec<Timed>,
-    batch_since: Option<Instant>,
-    /// Sensor time of the last sample handed over.
-    handed_s: f64,
     next_status: Instant,
     next_log: Instant,
 }
 
 impl Session {
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
         cfg: Config,
         ingest: Ingest,
-        mailbox: Arc<Mailbox>,
-        next_decision: Arc<NextDecision>,
+        handover: Handover,
         publisher: Publisher,
         status: Status,
         status_file: Option<StatusFile>,
@@ -79,8 +69,7 @@ impl Session {
             next_log: now + Duration::from_secs_f64(cfg.daemon.log_interval_s),
             cfg,
             ingest,
-            mailbox,
-            next_decision,
+            handover,
             vehicle: VehicleState::default(),
             publisher,
             status,
@@ -88,9 +77,6 @@ impl Session {
             report: Report::default(),
             started: now,
             notify,
-            batch: Vec::new(),
-            batch_since: None,
-            handed_s: f64::NEG_INFINITY,
             next_status: now,
         }
     }
@@ -151,7 +137,7 @@ impl Session {
         if let Some(r) = receiver {
             r.abort();
         }
-        self.hand_over();
+        self.handover.flush();
         self.publisher.set_link(None);
         self.vehicle.link_up = false;
         ended
@@ -214,22 +200,7 @@ impl Session {
             Ingested::Sample(s) => {
                 self.vehicle.imu(now);
                 self.report.samples += 1;
-                let due = self.next_decision.get();
-                for s in s.with_fill() {
-                    self.batch.push((s, now.into_std()));
-                }
-                self.batch_since.get_or_insert(now);
-                // hand over when the sample due to close the block is in
-                // (half a period early, for jitter); at once before the
-                // estimator knows its schedule
-                let closes = match due {
-                    Some(t) if t > self.handed_s => s.sensor_s >= t - 0.5 * s.period_s,
-                    Some(_) => false,
-                    None => true,
-                };
-                if closes {
-                    self.hand_over();
-                }
+                self.handover.sample(&s, now);
             }
             Ingested::Imu => self.vehicle.imu(now),
             Ingested::Heartbeat {
@@ -289,19 +260,8 @@ impl Session {
         }
     }
 
-    /// A control input, after the samples before it (order is kept).
     fn control(&mut self, input: Input) {
-        self.hand_over();
-        self.mailbox.push_control(input);
-    }
-
-    /// The batch to the estimator.
-    fn hand_over(&mut self) {
-        if let Some((s, _)) = self.batch.last() {
-            self.handed_s = s.sensor_s;
-        }
-        self.batch_since = None;
-        self.mailbox.push_samples(std::mem::take(&mut self.batch));
+        self.handover.control(input);
     }
 
     async fn request_streams(&mut self) {
@@ -386,9 +346,7 @@ impl Session {
             Duration::from_secs_f64(d.link_timeout_s),
             Duration::from_secs_f64(d.no_imu_s),
         );
-        if self.batch_since.is_some_and(|t| now - t > MAX_BATCH_AGE) {
-            self.hand_over();
-        }
+        self.handover.flush_if_stale(now);
         if self.vehicle.link_lost(now, link_timeout) {
             tracing::warn!("vehicle heartbeat lost");
         }
@@ -422,7 +380,7 @@ impl Session {
             tracing::info!(
                 messages = self.status.messages.read,
                 samples = self.ingest.used,
-                queue_drops = self.mailbox.dropped(),
+                queue_drops = self.handover.dropped(),
                 rejected = ?self.ingest.gate.rejects,
                 "counters"
             );
@@ -436,7 +394,7 @@ impl Session {
         };
         let s = &mut self.status;
         s.samples.used = self.ingest.used;
-        s.samples.queue_drops = self.mailbox.dropped();
+        s.samples.queue_drops = self.handover.dropped();
         s.samples.rejected = self.ingest.gate.rejects;
         s.imu_rate_hz = self.ingest.gate.period_s().map(|p| 1.0 / p);
         s.vehicle = self.vehicle.id.map(|v| v.system);
