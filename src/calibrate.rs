@@ -17,6 +17,11 @@ use std::collections::BTreeMap;
 use std::io::Read;
 use thiserror::Error;
 
+/// Fitting the drag exponent needs masses this far apart (heaviest over
+/// lightest): with a ratio known to about 1 %, 10 % apart gives the
+/// exponent to about 0.15.
+const MIN_MASS_SPREAD: f64 = 1.1;
+
 /// Why a calibration could not be made.
 #[derive(Debug, Error)]
 pub enum CalibrateError {
@@ -172,13 +177,30 @@ fn flight_ratios<R: Read>(
         mass_kg: mass,
         until_disarmed: false,
     });
+    // log time minus sensor time, to name a change in log time
+    let mut to_log = 0.0;
     let stats = read_log(r, &cfg.reader, |input| {
+        if let Input::Sample(s) = &input {
+            to_log = s.t_s - s.sensor_s;
+        }
         d.feed(input);
     })
     .map_err(|source| CalibrateError::Io {
         file: file.into(),
         source,
     })?;
+    // the driver ran the segment estimator over the flight: a calibration
+    // flight must keep one mass
+    if let Some(c) = d.pipeline().and_then(|p| p.changes().first()) {
+        return Err(CalibrateError::Unusable {
+            file: file.into(),
+            reason: format!(
+                "the mass changes at {:.1} s of the log (the drag-to-mass ratio by {:+.0} %): a calibration flight must keep one known mass; cut the log before the change or fly it again",
+                c.t_s + to_log,
+                100.0 * c.rel_change
+            ),
+        });
+    }
     let capture = d.take_capture().unwrap_or_else(|| Capture::new(mass));
     if capture.samples() == 0 {
         let reason = match stats.imu_rate_hz {
@@ -246,6 +268,19 @@ pub fn from_ratios(
         m.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
         m.len()
     };
+    let fit_gamma = cfg.drag_exponent.is_none() && distinct >= 2;
+    if fit_gamma {
+        let (lo, hi) = ratios.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), r| {
+            (lo.min(r.mass), hi.max(r.mass))
+        });
+        if hi / lo < MIN_MASS_SPREAD {
+            return Err(CalibrateError::Fit(format!(
+                "the masses {lo:.3} and {hi:.3} kg are too close to fit the drag exponent: the heaviest must be at least {:.0} % above the lightest (e.g. {lo:.3} and {:.3} kg); or give --drag-exponent G (0 is the paper's law) to calibrate on these flights",
+                100.0 * (MIN_MASS_SPREAD - 1.0),
+                lo * MIN_MASS_SPREAD
+            )));
+        }
+    }
     let mut axes = BTreeMap::new();
     for (i, name) in AXES.iter().enumerate() {
         let flights: Vec<ReferenceFlight> = ratios
@@ -267,7 +302,13 @@ pub fn from_ratios(
             None if distinct >= 2 => DragLaw::fit(&flights),
             None => DragLaw::fit_with_gamma(&flights, cfg.default_drag_exponent),
         }
-        .map_err(|e| CalibrateError::Fit(format!("{name} axis: {e}")))?;
+        .map_err(|e| {
+            CalibrateError::Fit(if fit_gamma {
+                format!("{name} axis: {e}; the flights do not pin the drag exponent down: give --drag-exponent G (0 is the paper's law)")
+            } else {
+                format!("{name} axis: {e}")
+            })
+        })?;
         axes.insert(
             name.to_string(),
             AxisCalibration {

@@ -131,7 +131,13 @@ impl Calibration {
                 && l.m_ref > 0.0
                 && crate::drag_law::check_gamma(l.gamma).is_ok())
             {
-                return Err(bad(format!("axis {name}: drag law {l:?}")));
+                return Err(bad(format!(
+                    "axis {name}: lambda {} N s/m at {} kg with drag exponent {}: lambda and the mass must be positive, the exponent in {}",
+                    l.lambda_ref,
+                    l.m_ref,
+                    l.gamma,
+                    crate::drag_law::GAMMA_RANGE
+                )));
             }
         }
         Ok(cal)

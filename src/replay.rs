@@ -180,7 +180,9 @@ pub struct Summary {
     pub file: String,
     /// Its format ("tlog").
     pub format: String,
-    /// "ok", "no_calibration", "imu_rate_too_low", "no_imu", "no_flight", "too_short" or "error".
+    /// "ok", "no_calibration", "imu_rate_too_low", "no_imu", "no_flight",
+    /// "too_short", "not_a_log" (no MAVLink frame at all) or "error" (the
+    /// file could not be read: see `note`).
     pub status: String,
     /// The status in words.
     pub note: String,
@@ -206,6 +208,44 @@ pub struct Summary {
     pub messages: MessagesSummary,
     /// Samples.
     pub samples: SamplesSummary,
+}
+
+impl Summary {
+    /// The summary of a file that could not be read at all (`status`
+    /// "error"): it is still reported, beside the files that could.
+    pub fn unreadable(file: &str, note: String) -> Self {
+        Self {
+            file: file.to_string(),
+            format: "unknown".to_string(),
+            status: "error".to_string(),
+            note,
+            imu_rate_hz: None,
+            mass_kg: None,
+            mass_sd_kg: None,
+            payload_change_kg: None,
+            method: Method::Ivb.name().to_string(),
+            estimates: BTreeMap::new(),
+            segments: Vec::new(),
+            changes: Vec::new(),
+            alerts: Vec::new(),
+            messages: MessagesSummary {
+                read: 0,
+                corrupt: 0,
+                corrupt_bytes: 0,
+                unknown_id: 0,
+                by_type: BTreeMap::new(),
+            },
+            samples: SamplesSummary {
+                used: 0,
+                rejected: BTreeMap::new(),
+            },
+        }
+    }
+
+    /// True when the file could not be used as a log at all.
+    pub fn failed(&self) -> bool {
+        matches!(self.status.as_str(), "error" | "not_a_log")
+    }
 }
 
 /// Replays one log through the driver; `on_row` gets every re-solve.
@@ -259,6 +299,15 @@ struct Outcome<'a> {
 
 fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (&'static str, String) {
     let (lo, hi) = (cfg.reader.min_rate_hz, cfg.reader.max_rate_hz);
+    if stats.messages.read == 0 {
+        return (
+            "not_a_log",
+            format!(
+                "not a MAVLink log ({} frames in {} bytes)",
+                stats.messages.read, stats.messages.bytes
+            ),
+        );
+    }
     match (&o.setup_error, stats.imu_rate_hz, o.pipeline, o.last) {
         (Some(e), _, _, _) => ("error", format!("pipeline: {e}")),
         (_, None, _, _) => ("no_imu", "no IMU stream from the vehicle".to_string()),

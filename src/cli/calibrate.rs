@@ -28,13 +28,53 @@ fn parse_flight(spec: &str) -> anyhow::Result<(PathBuf, f64)> {
     let (file, kg) = spec
         .rsplit_once(':')
         .ok_or_else(|| UsageError(format!("--flight {spec}: expected FILE.tlog:KG")))?;
+    if file.is_empty() || kg.is_empty() {
+        return Err(UsageError(format!(
+            "--flight {spec}: expected FILE.tlog:KG, e.g. --flight ref.tlog:0.455 (the {} is missing)",
+            if file.is_empty() { "file" } else { "mass" }
+        ))
+        .into());
+    }
     let kg: f64 = kg
         .parse()
-        .map_err(|_| UsageError(format!("--flight {spec}: {kg} is not a mass in kg")))?;
+        .map_err(|_| UsageError(format!("--flight {spec}: \"{kg}\" is not a mass in kg")))?;
     if !(kg > 0.0 && kg <= 100.0) {
         return Err(UsageError(format!("--flight {spec}: mass must be in (0, 100] kg")).into());
     }
     Ok((PathBuf::from(file), kg))
+}
+
+/// The same log given twice (by path, or the same bytes under another
+/// name) would count one flight's data twice and shrink the stated sd.
+fn refuse_twice(
+    path: &std::path::Path,
+    spec: &str,
+    seen: &mut Vec<(PathBuf, String, u64, u64)>,
+) -> anyhow::Result<()> {
+    let Ok(bytes) = std::fs::read(path) else {
+        // a missing file is reported where it is opened
+        return Ok(());
+    };
+    let canon = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    let digest = fnv1a(&bytes);
+    if let Some((_, first, _, _)) = seen
+        .iter()
+        .find(|(c, _, len, d)| *c == canon || (*len == bytes.len() as u64 && *d == digest))
+    {
+        return Err(UsageError(format!(
+            "--flight {spec}: the same log as --flight {first}; each calibration flight counts once"
+        ))
+        .into());
+    }
+    seen.push((canon, spec.to_string(), bytes.len() as u64, digest));
+    Ok(())
+}
+
+/// A 64-bit FNV-1a digest (to recognise the same bytes under two names).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
@@ -53,8 +93,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .into());
     }
     let mut flights = Vec::new();
+    let mut seen: Vec<(PathBuf, String, u64, u64)> = Vec::new();
     for spec in &a.flights {
         let (path, kg) = parse_flight(spec)?;
+        refuse_twice(&path, spec, &mut seen)?;
         let f =
             std::fs::File::open(&path).with_context(|| format!("opening {}", path.display()))?;
         flights.push((path.display().to_string(), kg, BufReader::new(f)));
@@ -97,7 +139,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         if cal.gamma_fitted {
             format!(" +- {:.3} (fitted)", cal.gamma_sd)
         } else {
-            " (given)".into()
+            if a.drag_exponent.is_some() {
+                " (given)".into()
+            } else {
+                " (default: estimator.drag_exponent; fitted only from two or more masses)".into()
+            }
         }
     );
     Ok(())

@@ -44,6 +44,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             UsageError(format!("--gyro-bias {} outside [-1, 1] rad/s", a.gyro_bias)).into(),
         );
     }
+    if !(a.rate.is_finite() && (20.0..=2000.0).contains(&a.rate)) {
+        return Err(UsageError(format!(
+            "--rate {}: must be in [20, 2000] Hz (the simulated IMU's sample rate)",
+            a.rate
+        ))
+        .into());
+    }
     if massest::drag_law::check_gamma(a.drag_exponent).is_err() {
         return Err(UsageError(format!(
             "--drag-exponent {} outside {}",

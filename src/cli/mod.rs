@@ -36,18 +36,24 @@ pub enum Axes {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// The daemon: talks MAVLink to a vehicle or SITL, estimates, publishes.
+    #[command(allow_negative_numbers = true)]
     Run(run::Args),
     /// The paper's Monte Carlo: Tables III to VI for every method.
+    #[command(allow_negative_numbers = true)]
     Mc(mc::Args),
     /// Writes a simulated flight (the paper scenario) as a tlog, truth in FILE.tlog.json.
+    #[command(allow_negative_numbers = true)]
     Simulate(simulate::Args),
     /// Flights of known mass give the drag coefficient per axis (and the
     /// drag exponent from two or more masses); writes the calibration.
+    #[command(allow_negative_numbers = true)]
     Calibrate(calibrate::Args),
     /// The daemon's estimation pipeline over logs, as fast as possible.
+    #[command(allow_negative_numbers = true)]
     Replay(replay::Args),
     /// The embedded default: the daemon on loopback with a simulated vehicle
     /// that flies a calibration flight, then picks up a payload.
+    #[command(allow_negative_numbers = true)]
     Demo(demo::Args),
 }
 

@@ -30,10 +30,12 @@ pub struct Args {
     /// Calibration (else calibration.path of the configuration).
     #[arg(long)]
     pub calibration: Option<PathBuf>,
-    /// Time-series format.
-    #[arg(long, value_enum, default_value_t = Format::Csv)]
-    pub format: Format,
-    /// Write the time series here.
+    /// Time-series format (csv when not given); without --out the time
+    /// series goes to standard output.
+    #[arg(long, value_enum)]
+    pub format: Option<Format>,
+    /// Write the time series here ("-": standard output; the per-file
+    /// report then goes to standard error). Never one of the inputs.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Write an SVG plot here.
@@ -99,13 +101,49 @@ fn csv_cell(v: Option<f64>) -> String {
     v.map_or(String::new(), |x| format!("{x:.6}"))
 }
 
+/// Where the time series goes.
+enum Sink {
+    Stdout,
+    File(PathBuf),
+}
+
+impl Sink {
+    fn name(&self) -> String {
+        match self {
+            Sink::Stdout => "standard output".into(),
+            Sink::File(p) => p.display().to_string(),
+        }
+    }
+}
+
+/// Refuses an output that is one of the inputs (it would be overwritten).
+fn check_not_an_input(flag: &str, out: &Path, inputs: &[PathBuf]) -> Result<(), UsageError> {
+    let canon = |p: &Path| std::fs::canonicalize(p).ok();
+    let out_c = canon(out);
+    for i in inputs {
+        let same = i == out || (out_c.is_some() && canon(i) == out_c);
+        if same {
+            return Err(UsageError(format!(
+                "{flag} {}: that is one of the input logs; it would be overwritten (write the output elsewhere)",
+                out.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn write_rows(
-    path: &Path,
+    sink: &Sink,
     format: Format,
     results: &[(PathBuf, Vec<Row>, Summary)],
 ) -> anyhow::Result<()> {
-    let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let mut w = std::io::BufWriter::new(f);
+    let out: Box<dyn Write> = match sink {
+        Sink::Stdout => Box::new(std::io::stdout().lock()),
+        Sink::File(path) => Box::new(
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
+        ),
+    };
+    let mut w = std::io::BufWriter::new(out);
     if format == Format::Csv {
         writeln!(
             w,
@@ -140,7 +178,7 @@ fn write_rows(
         }
     }
     w.flush()
-        .with_context(|| format!("writing {}", path.display()))?;
+        .with_context(|| format!("writing {}", sink.name()))?;
     Ok(())
 }
 
@@ -178,6 +216,22 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if a.files.is_empty() {
         return Err(UsageError("replay needs at least one FILE.tlog".into()).into());
     }
+    let sink = match a.out.as_deref() {
+        Some(p) if p == Path::new("-") => Some(Sink::Stdout),
+        Some(p) => Some(Sink::File(p.to_path_buf())),
+        // --format alone: the time series to standard output
+        None => a.format.map(|_| Sink::Stdout),
+    };
+    let format = a.format.unwrap_or(Format::Csv);
+    for (flag, p) in [
+        ("--out", a.out.as_deref()),
+        ("--plot", a.plot.as_deref()),
+        ("--summary-json", a.summary_json.as_deref()),
+    ] {
+        if let Some(p) = p.filter(|p| *p != Path::new("-")) {
+            check_not_an_input(flag, p, &a.files)?;
+        }
+    }
     let cfg = settings::load(a.config.as_deref())?;
     let cal = load_calibration(a.calibration.as_deref(), &cfg.calibration.path)?;
     let rcfg = settings::replay(&cfg);
@@ -198,17 +252,31 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     } else {
         ProgressBar::hidden()
     };
+    // every file is reported, those that could not be read too
     let results: Vec<(PathBuf, Vec<Row>, Summary)> = a
         .files
         .par_iter()
-        .map(|f| one(f, &rcfg, cal.as_ref(), &bar).map(|(rows, s)| (f.clone(), rows, s)))
-        .collect::<anyhow::Result<_>>()?;
+        .map(|f| match one(f, &rcfg, cal.as_ref(), &bar) {
+            Ok((rows, s)) => (f.clone(), rows, s),
+            Err(e) => (
+                f.clone(),
+                Vec::new(),
+                Summary::unreadable(&f.display().to_string(), format!("{e:#}")),
+            ),
+        })
+        .collect();
     bar.finish_and_clear();
+    let to_stdout = matches!(sink, Some(Sink::Stdout));
     for (f, _, s) in &results {
-        print!("{}", describe(s, Truth::of_log(f)));
+        let text = describe(s, Truth::of_log(f));
+        if to_stdout {
+            eprint!("{text}");
+        } else {
+            print!("{text}");
+        }
     }
-    if let Some(out) = &a.out {
-        write_rows(out, a.format, &results)?;
+    if let Some(sink) = &sink {
+        write_rows(sink, format, &results)?;
     }
     if let Some(p) = &a.plot {
         let panels: Vec<Panel<'_>> = results
@@ -233,6 +301,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             serde_json::to_string_pretty(&summaries)?
         };
         std::fs::write(p, text + "\n").with_context(|| format!("writing {}", p.display()))?;
+    }
+    let failed: Vec<&str> = results
+        .iter()
+        .filter(|(_, _, s)| s.failed())
+        .map(|(_, _, s)| s.file.as_str())
+        .collect();
+    if !failed.is_empty() {
+        anyhow::bail!(
+            "{} of {} file(s) could not be replayed: {}",
+            failed.len(),
+            results.len(),
+            failed.join(", ")
+        );
     }
     Ok(())
 }

@@ -55,6 +55,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             std::env::var_os("STATE_DIRECTORY").map(|d| PathBuf::from(d).join("calibration.json"))
         });
     let notify = std::env::var_os("NOTIFY_SOCKET").is_some();
+    match &file {
+        Some(f) => {
+            tracing::info!(config = %f.display(), "configuration: the embedded defaults, then this file, then MASSEST__* variables")
+        }
+        None => tracing::info!(
+            "configuration: the embedded defaults, then MASSEST__* variables (no file)"
+        ),
+    }
     let opts = DaemonOptions {
         link: LinkSpec::Address(cfg.link.connect.clone()),
         config: cfg,
@@ -83,6 +91,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             tracing::info!("stopping");
         };
         daemon::run(opts, shutdown).await
+    })
+    .map_err(|e| match e {
+        // a calibration that exists but is unusable is a configuration error
+        daemon::DaemonError::Calibration(_) => anyhow::Error::new(super::UsageError(e.to_string())),
+        other => anyhow::Error::new(other),
     })?;
     tracing::info!(
         messages = report.messages,

@@ -25,7 +25,7 @@ pub mod status;
 pub mod udp;
 pub mod vehicle;
 
-use crate::calibration::Calibration;
+use crate::calibration::{Calibration, CalibrationError};
 use crate::config::Config;
 use crate::detect::Severity;
 use crate::ingest::Ingest;
@@ -56,6 +56,10 @@ pub enum DaemonError {
         /// The cause.
         source: std::io::Error,
     },
+    /// The calibration file exists but cannot be used: flying with a
+    /// silently missing calibration is the worst case, so the daemon stops.
+    #[error("calibration {0}")]
+    Calibration(String),
     /// The estimator thread could not be started.
     #[error("starting the estimator thread: {0}")]
     Thread(std::io::Error),
@@ -104,7 +108,7 @@ pub async fn run(
 ) -> Result<Report, DaemonError> {
     let cfg = opts.config.clone();
     let signer = signer(&cfg)?;
-    let calibration = load_calibration(opts.calibration_path.as_deref());
+    let calibration = load_calibration(opts.calibration_path.as_deref())?;
     let mailbox = Arc::new(Mailbox::new(cfg.daemon.queue_capacity as usize));
     let next_decision = Arc::new(NextDecision::new());
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel();
@@ -148,6 +152,7 @@ pub async fn run(
             .await;
     }
     let name = link_name(&opts.link);
+    session.link_name = name.clone();
     let mut link = Link::new(opts.link);
     tokio::pin!(shutdown);
     let mut first = true;
@@ -192,19 +197,36 @@ pub async fn run(
     Ok(session.report.clone())
 }
 
-/// The calibration at `path`, if it loads (a missing or bad one is said
-/// and the daemon runs uncalibrated).
-fn load_calibration(path: Option<&std::path::Path>) -> Option<Calibration> {
-    let p = path?;
+/// The calibration at `path`: none yet is the first boot (said, and the
+/// daemon runs uncalibrated); a file that exists but does not load stops
+/// the daemon.
+fn load_calibration(path: Option<&std::path::Path>) -> Result<Option<Calibration>, DaemonError> {
+    let Some(p) = path else {
+        tracing::info!("no calibration file configured: running uncalibrated (ratios only)");
+        return Ok(None);
+    };
     match Calibration::load(p) {
         Ok(c) => {
-            tracing::info!(path = %p.display(), "calibration loaded");
-            Some(c)
+            let axes: Vec<&str> = c.axes.keys().map(String::as_str).collect();
+            tracing::info!(
+                path = %p.display(),
+                reference_mass_kg = c.reference_mass_kg,
+                axes = ?axes,
+                gamma = c.gamma,
+                "calibration loaded"
+            );
+            Ok(Some(c))
         }
-        Err(e) => {
-            tracing::warn!("no calibration loaded: {e}");
-            None
+        Err(CalibrationError::Io { source, .. })
+            if source.kind() == std::io::ErrorKind::NotFound =>
+        {
+            tracing::info!(
+                path = %p.display(),
+                "no calibration yet: running uncalibrated until a calibration flight (docs/install.md)"
+            );
+            Ok(None)
         }
+        Err(e) => Err(DaemonError::Calibration(e.to_string())),
     }
 }
 

@@ -104,15 +104,21 @@ impl Publisher {
         }
         let beat = now >= self.next_heartbeat;
         if beat {
-            self.next_heartbeat = now + Duration::from_secs(1);
+            self.next_heartbeat = next_deadline(self.next_heartbeat, Duration::from_secs(1), now);
             self.send(system, &encode::heartbeat()).await;
         }
         if now >= self.next_values {
-            self.next_values = now + Duration::from_millis(500);
+            self.next_values = next_deadline(self.next_values, Duration::from_millis(500), now);
             let ms = (now - started).as_millis() as u32;
             self.values(system, ms, stale).await;
         }
         beat
+    }
+
+    /// When the next heartbeat or values are due (the session's timer
+    /// wakes then, so the 2 Hz and 1 Hz are kept exactly).
+    pub fn next_due(&self) -> Instant {
+        self.next_heartbeat.min(self.next_values)
     }
 
     /// MASS, MASS_SD, DMASS, MASS_EKF of the latest estimate; NaN once
@@ -138,4 +144,11 @@ impl Publisher {
             self.latest = None;
         }
     }
+}
+
+/// The deadline after `last` at `period`, kept on its grid (no drift from
+/// late wake-ups), and never in the past.
+fn next_deadline(last: Instant, period: Duration, now: Instant) -> Instant {
+    let next = last + period;
+    if next > now { next } else { now + period }
 }

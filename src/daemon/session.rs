@@ -29,6 +29,9 @@ use std::time::Duration;
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
+/// How often "waiting for a vehicle heartbeat" is said while none is heard.
+const WAITING_LOG: Duration = Duration::from_secs(10);
+
 /// The period of the session's own timer (watchdogs, heartbeat, values).
 const TICK: Duration = Duration::from_millis(250);
 
@@ -52,6 +55,9 @@ pub(super) struct Session {
     pub notify: bool,
     next_status: Instant,
     next_log: Instant,
+    next_waiting_log: Instant,
+    /// The vehicle's link, for the log.
+    pub link_name: String,
 }
 
 impl Session {
@@ -78,6 +84,8 @@ impl Session {
             started: now,
             notify,
             next_status: now,
+            next_waiting_log: now,
+            link_name: String::new(),
         }
     }
 
@@ -114,8 +122,10 @@ impl Session {
             }
         };
         self.publisher.set_link(Some(link.clone()));
-        let mut tick = tokio::time::interval(TICK);
-        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        // the periodic work: at least every TICK, and when the publisher's
+        // next heartbeat or values are due
+        let timer = tokio::time::sleep_until(Instant::now());
+        tokio::pin!(timer);
         let ended = 'session: loop {
             tokio::select! {
                 batch = rx.recv() => {
@@ -130,7 +140,16 @@ impl Session {
                     }
                 }
                 Some(ev) = events.recv() => self.on_estimator(ev).await,
-                _ = tick.tick() => self.periodic().await,
+                _ = &mut timer => {
+                    self.periodic().await;
+                    let now = Instant::now();
+                    // the publisher's deadlines move only once the vehicle is known
+                    let due = match self.vehicle.id {
+                        Some(_) => self.publisher.next_due().max(now),
+                        None => now + TICK,
+                    };
+                    timer.as_mut().reset(due.min(now + TICK));
+                }
                 _ = &mut *shutdown => break Ended::Shutdown,
             }
         };
@@ -347,6 +366,10 @@ impl Session {
             Duration::from_secs_f64(d.no_imu_s),
         );
         self.handover.flush_if_stale(now);
+        if self.vehicle.id.is_none() && now >= self.next_waiting_log {
+            self.next_waiting_log = now + WAITING_LOG;
+            tracing::info!(link = %self.link_name, "waiting for a vehicle heartbeat");
+        }
         if self.vehicle.link_lost(now, link_timeout) {
             tracing::warn!("vehicle heartbeat lost");
         }

@@ -64,6 +64,8 @@ pub struct TlogStats {
     pub undecodable: u64,
     /// Frames read per message name.
     pub by_type: BTreeMap<String, u64>,
+    /// Bytes read from the source.
+    pub bytes: u64,
 }
 
 /// A streaming tlog reader.
@@ -111,7 +113,10 @@ impl<R: Read> TlogReader<R> {
                     self.buf.truncate(old);
                     self.eof = true;
                 }
-                Ok(n) => self.buf.truncate(old + n),
+                Ok(n) => {
+                    self.buf.truncate(old + n);
+                    self.stats.bytes += n as u64;
+                }
                 Err(e) if e.kind() == io::ErrorKind::Interrupted => self.buf.truncate(old),
                 Err(e) => {
                     self.buf.truncate(old);
