@@ -270,7 +270,7 @@ impl Config {
         let cfg: Self = b
             .build()
             .and_then(|c| c.try_deserialize())
-            .map_err(|e| ConfigError::Load(e.to_string()))?;
+            .map_err(|e| ConfigError::Load(explain(e.to_string())))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -530,6 +530,36 @@ impl Config {
         }
         Ok(())
     }
+}
+
+/// The values of each enumeration key, for an error a person can act on
+/// (serde says "enum LandAction does not have variant constructor x").
+const ENUMS: [(&str, &str, &str); 3] = [
+    ("LandAction", "alerts.land_action", "\"none\" or \"land\""),
+    (
+        "ImuSource",
+        "input.imu_source",
+        "\"auto\", \"raw_imu\", \"scaled_imu\", \"scaled_imu2\", \"scaled_imu3\" or \"highres_imu\"",
+    ),
+    (
+        "ReferenceSource",
+        "input.reference_source",
+        "\"rc_channels\", \"manual_control\", \"attitude_target\" or \"nav_controller_output\"",
+    ),
+];
+
+fn explain(e: String) -> String {
+    for (ty, key, values) in ENUMS {
+        if e.contains(&format!("enum {ty} ")) {
+            let given = e
+                .split("variant constructor ")
+                .nth(1)
+                .and_then(|r| r.split_whitespace().next())
+                .unwrap_or("?");
+            return format!("{key} must be {values}, not \"{given}\"");
+        }
+    }
+    e
 }
 
 /// A link address as rust-mavlink and MAVProxy spell it.

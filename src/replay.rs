@@ -113,6 +113,10 @@ pub struct MethodSummary {
     pub mass_sd_kg: Option<f64>,
     /// Ratio and sd per axis, 1/s.
     pub ratio: BTreeMap<String, [f64; 2]>,
+    /// What a reader must know before using this method's numbers (the
+    /// reference methods that are biased by design), else absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub caveat: Option<String>,
 }
 
 /// Frame counters of a summary (interface.md).
@@ -345,10 +349,24 @@ fn method_summaries(p: &Pipeline) -> BTreeMap<String, MethodSummary> {
                 mass_kg: fused.map(|m| m.mass),
                 mass_sd_kg: fused.map(|m| m.sd()),
                 ratio,
+                caveat: caveat(method),
             },
         );
     }
     out
+}
+
+/// The methods kept in a summary for comparison only.
+fn caveat(m: Method) -> Option<String> {
+    match m {
+        Method::Ls => Some(
+            "least squares: biased by the noise on both signals in closed loop (the paper's reference method); not an estimate to use".into(),
+        ),
+        Method::Iv => Some(
+            "the paper's IV without the bias term: biased by an uncorrected gyro bias; the published mass is ivb".into(),
+        ),
+        _ => None,
+    }
 }
 
 fn segment_summaries(p: &Pipeline, to_log: f64) -> Vec<SegmentSummary> {
@@ -414,18 +432,21 @@ fn summarise(
     .map(|(k, v)| (k.to_string(), v))
     .collect();
     let m = &stats.messages;
-    let mass = o.last.and_then(|l| l.mass);
+    let estimates = o.pipeline.map(method_summaries).unwrap_or_default();
+    // the headline is the named method's estimate, the same numbers
+    let method = Method::Ivb.name();
+    let headline = estimates.get(method);
     Summary {
         file: file.to_string(),
         format: "tlog".to_string(),
         status: status.to_string(),
         note,
         imu_rate_hz: stats.imu_rate_hz,
-        mass_kg: mass.map(|m| m.mass),
-        mass_sd_kg: mass.map(|m| m.sd()),
+        mass_kg: headline.and_then(|e| e.mass_kg),
+        mass_sd_kg: headline.and_then(|e| e.mass_sd_kg),
         payload_change_kg: o.last.and_then(|l| l.change_kg),
-        method: Method::Ivb.name().to_string(),
-        estimates: o.pipeline.map(method_summaries).unwrap_or_default(),
+        method: method.to_string(),
+        estimates,
         segments: o
             .pipeline
             .map(|p| segment_summaries(p, o.to_log))

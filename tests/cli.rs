@@ -77,6 +77,15 @@ fn demo_picks_up_the_payload_and_says_land_now() {
         .lines()
         .position(|l| l.contains("CRITICAL") && l.contains("LAND NOW"));
     assert!(warn.is_some() && land.is_some(), "{text}");
+    // message names, not ids; what the columns mean
+    assert!(
+        text.contains("asked for RAW_IMU at 200 Hz") && text.contains("RC_CHANNELS"),
+        "{text}"
+    );
+    assert!(
+        text.contains("DMASS     MASS minus the calibrated mass"),
+        "{text}"
+    );
     // nothing before the pick-up at 25 s
     for l in text
         .lines()

@@ -336,3 +336,168 @@ fn run_stops_on_an_unusable_calibration() {
     );
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// An enumeration key with a wrong value lists the values.
+#[test]
+fn enum_errors_list_the_values() {
+    let o = Command::new(env!("CARGO_BIN_EXE_massest"))
+        .args(["replay", "x.tlog"])
+        .env("MASSEST__ALERTS__LAND_ACTION", "explode")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        err(&o).contains("alerts.land_action must be \"none\" or \"land\", not \"explode\""),
+        "{}",
+        err(&o)
+    );
+}
+
+/// The daemon says what it read and what it waits for, in plain text (no
+/// colour codes into a pipe), and a missing calibration is the first boot.
+#[test]
+fn the_daemon_says_what_it_is_doing() {
+    let d = dir("says");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_massest"))
+        .args(["run", "--connect", "udpin:127.0.0.1:0", "--calibration"])
+        .arg(d.join("none-yet.json"))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    child.kill().unwrap();
+    let o = child.wait_with_output().unwrap();
+    let text = err(&o);
+    assert!(
+        text.contains("configuration: the embedded defaults"),
+        "{text}"
+    );
+    assert!(
+        text.contains("no calibration yet: running uncalibrated"),
+        "{text}"
+    );
+    assert!(text.contains("waiting for a vehicle heartbeat"), "{text}");
+    assert!(!text.contains('\u{1b}'), "ANSI codes in a pipe: {text:?}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// The summary marks the biased reference methods and says "heavier than
+/// calibrated"; its top-level mass is the named method's.
+#[test]
+fn the_summary_reads_right() {
+    let d = dir("summary");
+    let p = |n: &str| d.join(n).display().to_string();
+    simulate(Path::new(&p("ref.tlog")), &[]);
+    let o = massest(&[
+        "calibrate",
+        "--flight",
+        &format!("{}:0.455", p("ref.tlog")),
+        "--out",
+        &p("cal.json"),
+    ]);
+    assert!(o.status.success(), "{}", err(&o));
+    let o = massest(&[
+        "simulate",
+        "--mass",
+        "0.510",
+        "--duration",
+        "30",
+        "--seed",
+        "3",
+        "--out",
+        &p("heavy.tlog"),
+    ]);
+    assert!(o.status.success());
+    let o = massest(&[
+        "replay",
+        &p("heavy.tlog"),
+        "--calibration",
+        &p("cal.json"),
+        "--summary-json",
+        &p("s.json"),
+    ]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("kg heavier than calibrated"));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("s.json")).unwrap()).unwrap();
+    assert!(
+        v["estimates"]["ls"]["caveat"]
+            .as_str()
+            .unwrap()
+            .contains("biased")
+    );
+    assert!(v["estimates"]["ivb"].get("caveat").is_none());
+    assert_eq!(
+        v["mass_kg"],
+        v["estimates"][v["method"].as_str().unwrap()]["mass_kg"]
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// A calibration with a negative lambda is named in words, not dumped.
+#[test]
+fn a_bad_calibration_is_described_in_words() {
+    let d = dir("neglambda");
+    let p = |n: &str| d.join(n).display().to_string();
+    simulate(Path::new(&p("ref.tlog")), &[]);
+    let o = massest(&[
+        "calibrate",
+        "--flight",
+        &format!("{}:0.455", p("ref.tlog")),
+        "--out",
+        &p("cal.json"),
+    ]);
+    assert!(o.status.success(), "{}", err(&o));
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("cal.json")).unwrap()).unwrap();
+    v["axes"]["roll"]["law"]["lambda_ref"] = serde_json::json!(-0.35);
+    std::fs::write(p("neg.json"), v.to_string()).unwrap();
+    let o = massest(&["replay", &p("ref.tlog"), "--calibration", &p("neg.json")]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        err(&o).contains("lambda -0.35 N s/m") && !err(&o).contains("DragLaw {"),
+        "{}",
+        err(&o)
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// A refused TCP connection is said once.
+#[test]
+fn a_refused_link_is_said_once() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let o = massest(&["run", "--connect", &format!("tcpout:127.0.0.1:{port}")]);
+    assert_eq!(o.status.code(), Some(1), "{}", err(&o));
+    let last = err(&o).lines().last().unwrap_or("").to_string();
+    assert!(last.starts_with("massest: link tcpout:"), "{last}");
+    assert_eq!(last.matches("refused").count(), 1, "{last}");
+}
+
+/// An unwritable status file is warned about once, not every second.
+#[test]
+fn an_unwritable_status_file_is_warned_once() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_massest"))
+        .args([
+            "run",
+            "--connect",
+            "udpin:127.0.0.1:0",
+            "--status-file",
+            "/nonexistent-dir/status.json",
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(3500));
+    child.kill().unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        err(&o).matches("/nonexistent-dir/status.json").count(),
+        1,
+        "{}",
+        err(&o)
+    );
+}

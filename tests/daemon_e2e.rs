@@ -418,12 +418,13 @@ async fn replay_and_live_daemon_decide_alike() {
     let mut tlog = Vec::new();
     massest::mavlink::flight_log::write_flight(&mut tlog, &s, &massest::sim::simulate(&s), &opts)
         .unwrap();
+    let mut last_mass = None;
     let replayed = massest::replay::replay(
         &tlog[..],
         "same.tlog",
         &massest::settings::replay(&cfg),
         Some(&cal),
-        |_| {},
+        |r| last_mass = r.mass_kg.or(last_mass),
     )
     .unwrap();
     assert!(
@@ -493,6 +494,6 @@ async fn replay_and_live_daemon_decide_alike() {
         .collect();
     assert_eq!(live, replay_alerts);
     let live_mass = st["estimate"]["mass_kg"].as_f64().unwrap();
-    assert_eq!(Some(live_mass), replayed.mass_kg, "final mass");
+    assert_eq!(Some(live_mass), last_mass, "final mass");
     std::fs::remove_dir_all(&dir).ok();
 }

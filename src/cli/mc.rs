@@ -103,57 +103,50 @@ pub fn render(r: &McResult) -> String {
         s,
         "\nTable III: lambda1_hat mean +- sd (N s/m), and Table IV: RMSE"
     );
-    let _ = write!(s, "{:<12}", "mass [g]");
-    for n in &names {
-        let _ = write!(s, "{:>26}", n);
-    }
-    let _ = writeln!(s);
-    for m in MASSES {
-        let _ = write!(s, "{:<12}", g(m));
-        for n in &names {
-            let t = &r.methods[*n].lambda1[&g(m)];
-            let _ = write!(
-                s,
-                "{:>26}",
-                format!("{:.4}+-{:.4} ({:.4})", t.mean, t.sd, t.rmse)
-            );
-        }
-        let _ = writeln!(s);
-    }
+    let header = |first: &str| {
+        std::iter::once(first.to_string())
+            .chain(names.iter().map(|n| n.to_string()))
+            .collect::<Vec<_>>()
+    };
+    let rows: Vec<Vec<String>> = MASSES
+        .iter()
+        .map(|&m| {
+            std::iter::once(g(m))
+                .chain(names.iter().map(|n| {
+                    let t = &r.methods[*n].lambda1[&g(m)];
+                    format!("{:.4} +- {:.4} ({:.4})", t.mean, t.sd, t.rmse)
+                }))
+                .collect()
+        })
+        .collect();
+    s += &table(&header("mass [g]"), &rows);
     let _ = writeln!(s, "\nTable V: mass mean +- sd (g), and Table VI: RMSE (g)");
-    let _ = write!(s, "{:<12}", "ref->cur");
-    for n in &names {
-        let _ = write!(s, "{:>26}", n);
-    }
-    let _ = writeln!(s);
     let pairs: Vec<&String> = r.methods[names[0]].mass.keys().collect();
-    for p in &pairs {
-        let _ = write!(s, "{:<12}", p);
-        for n in &names {
-            let t = &r.methods[*n].mass[*p];
-            let _ = write!(
-                s,
-                "{:>26}",
-                format!(
-                    "{:.1}+-{:.1} ({:.1})",
-                    t.mean * 1e3,
-                    t.sd * 1e3,
-                    t.rmse * 1e3
-                )
-            );
-        }
-        let _ = writeln!(s);
-    }
-    let _ = write!(s, "{:<12}", "worst RMSE");
-    for n in &names {
-        let t = &r.methods[*n];
-        let _ = write!(
-            s,
-            "{:>26}",
-            format!("{:.1} g ({} failed)", worst_pair_rmse(t) * 1e3, t.failures)
-        );
-    }
-    let _ = writeln!(s);
+    let mut rows: Vec<Vec<String>> = pairs
+        .iter()
+        .map(|p| {
+            std::iter::once(p.to_string())
+                .chain(names.iter().map(|n| {
+                    let t = &r.methods[*n].mass[*p];
+                    format!(
+                        "{:.1} +- {:.1} ({:.1})",
+                        t.mean * 1e3,
+                        t.sd * 1e3,
+                        t.rmse * 1e3
+                    )
+                }))
+                .collect()
+        })
+        .collect();
+    rows.push(
+        std::iter::once("worst RMSE".to_string())
+            .chain(names.iter().map(|n| {
+                let t = &r.methods[*n];
+                format!("{:.1} g ({} failed)", worst_pair_rmse(t) * 1e3, t.failures)
+            }))
+            .collect(),
+    );
+    s += &table(&header("ref->cur"), &rows);
     let _ = writeln!(
         s,
         "paper (no controller): IV 7.7-10.5 g, EKF 8.0-11.7 g, LS 55.7-129.0 g; spec reference: IV 6.7-8.6 g"
@@ -191,4 +184,51 @@ pub fn render(r: &McResult) -> String {
         }
     }
     s
+}
+
+/// A text table whose columns are as wide as their widest cell (two
+/// spaces between columns; the first left-aligned, the others right).
+fn table(header: &[String], rows: &[Vec<String>]) -> String {
+    use std::fmt::Write;
+    let cols = header.len();
+    let width: Vec<usize> = (0..cols)
+        .map(|c| {
+            std::iter::once(header)
+                .chain(rows.iter().map(|r| r.as_slice()))
+                .filter_map(|r| r.get(c))
+                .map(|x| x.chars().count())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut out = String::new();
+    for r in std::iter::once(header).chain(rows.iter().map(|r| r.as_slice())) {
+        for (c, cell) in r.iter().enumerate() {
+            if c == 0 {
+                let _ = write!(out, "{cell:<w$}", w = width[0]);
+            } else {
+                let _ = write!(out, "  {cell:>w$}", w = width[c]);
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    /// GIVEN a cell wider than its header WHEN tabled THEN the column
+    /// widens and cells stay apart.
+    #[test]
+    fn columns_are_as_wide_as_their_cells() {
+        let h = vec!["m".to_string(), "iv".to_string()];
+        let rows = vec![vec![
+            "455".to_string(),
+            "808.6880 +- 12.0000 (808.7)".to_string(),
+        ]];
+        let t = super::table(&h, &rows);
+        let lines: Vec<&str> = t.lines().collect();
+        assert_eq!(lines[0].len(), lines[1].len(), "{t}");
+        assert!(lines[1].contains("455  808.6880"), "{t}");
+    }
 }

@@ -1,5 +1,6 @@
 //! The replay's SVG plot: mass with its 95 % band, the EKF, the truth
-//! where a simulation sidecar says it, and the alerts; one panel per log.
+//! where a simulation sidecar says it, the land-now limit, and the alerts
+//! as labelled vertical lines; one panel per log.
 
 use anyhow::Context;
 use massest::replay::{Row, Summary};
@@ -42,7 +43,13 @@ pub struct Panel<'a> {
     pub rows: &'a [Row],
     pub summary: &'a Summary,
     pub truth: Option<Truth>,
+    /// The land-now limit (alerts.max_mass_kg), drawn where masses are.
+    pub limit_kg: Option<f64>,
 }
+
+/// The colours of the alerts: LAND NOW red, a payload warning orange.
+const LAND: RGBColor = RED;
+const PAYLOAD: RGBColor = RGBColor(230, 140, 0);
 
 pub fn draw(path: &Path, panels: &[Panel<'_>]) -> anyhow::Result<()> {
     let root = SVGBackend::new(path, (1000, 380 * panels.len().max(1) as u32)).into_drawing_area();
@@ -90,6 +97,10 @@ where
         lo = lo.min(t.mass_kg.min(t.at(t_max)));
         hi = hi.max(t.mass_kg.max(t.at(t_max)));
     }
+    let limit = p.limit_kg.filter(|_| mass);
+    if let Some(l) = limit {
+        hi = hi.max(l);
+    }
     if !lo.is_finite() || !hi.is_finite() {
         (lo, hi) = (0.0, 1.0);
     }
@@ -118,7 +129,10 @@ where
         band.extend(series.iter().rev().map(|(t, v, sd)| (*t, v - 1.96 * sd)));
         chart
             .draw_series(std::iter::once(Polygon::new(band, BLUE.mix(0.15))))?
-            .label("95 % band");
+            .label("95 % band")
+            .legend(|(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 20, y + 5)], BLUE.mix(0.15).filled())
+            });
     }
     chart
         .draw_series(LineSeries::new(
@@ -149,15 +163,48 @@ where
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
         }
     }
+    if let Some(l) = limit {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(0.0, l), (t_max, l)],
+                8,
+                5,
+                LAND.stroke_width(1),
+            ))?
+            .label(format!("land-now limit {l:.2} kg"))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], LAND));
+    }
+    // one legend entry per kind of alert, a label at the top of each line
+    let mut labelled = (false, false);
     for a in &p.summary.alerts {
-        let color = if a.text.starts_with("LAND NOW") {
-            RED
+        let land = a.text.starts_with("LAND NOW");
+        let (color, name) = if land {
+            (LAND, "LAND NOW")
         } else {
-            RGBColor(230, 140, 0)
+            (PAYLOAD, "payload")
         };
-        chart.draw_series(std::iter::once(PathElement::new(
+        let line = chart.draw_series(std::iter::once(PathElement::new(
             vec![(a.t_s, lo - pad), (a.t_s, hi + pad)],
-            color,
+            color.stroke_width(1),
+        )))?;
+        let first = if land {
+            &mut labelled.0
+        } else {
+            &mut labelled.1
+        };
+        if !*first {
+            *first = true;
+            line.label(if land {
+                "LAND NOW alert"
+            } else {
+                "payload warning"
+            })
+            .legend(move |(x, y)| PathElement::new(vec![(x + 10, y - 6), (x + 10, y + 6)], color));
+        }
+        chart.draw_series(std::iter::once(Text::new(
+            format!("{name} {:.0} s", a.t_s),
+            (a.t_s, hi + pad * if land { 0.75 } else { 0.4 }),
+            ("sans-serif", 11).into_font().color(&color),
         )))?;
     }
     chart

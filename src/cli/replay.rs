@@ -195,7 +195,11 @@ fn describe(s: &Summary, truth: Option<Truth>) -> String {
     if let (Some(m), Some(sd)) = (s.mass_kg, s.mass_sd_kg) {
         out += &format!("  mass {m:.4} +- {sd:.4} kg ({})", s.method);
         if let Some(c) = s.payload_change_kg {
-            out += &format!(", change {c:+.4} kg");
+            out += &if c >= 0.0 {
+                format!(", {c:.4} kg heavier than calibrated")
+            } else {
+                format!(", {:.4} kg lighter than calibrated", -c)
+            };
         }
         if let Some(t) = truth {
             out += &format!(", truth {:.4} kg", t.at(f64::INFINITY));
@@ -289,6 +293,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 rows,
                 summary: s,
                 truth: Truth::of_log(f),
+                limit_kg: Some(cfg.alerts.max_mass_kg),
             })
             .collect();
         plot::draw(p, &panels)?;

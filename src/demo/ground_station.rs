@@ -5,7 +5,7 @@
 use super::vehicle::{Sender, VEHICLE};
 use crate::daemon::link::Conn;
 use crate::mavlink::dialect::{COMMAND_ACK_DATA, MavCmd, MavMessage, MavResult};
-use ::mavlink::AsyncMavConnection;
+use ::mavlink::{AsyncMavConnection, Message};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use tokio::sync::watch;
@@ -67,9 +67,12 @@ pub async fn run(st: Station, seen: watch::Sender<Seen>) {
                 });
             }
             MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => {
+                let id = c.param1 as u32;
+                let name = MavMessage::default_message_from_id(id)
+                    .map_or_else(|| format!("message {id}"), |m| m.message_name().to_string());
                 (st.print)(format!(
-                    "vehicle: asked for message {} every {:.0} us: accepted",
-                    c.param1 as u32, c.param2
+                    "vehicle: asked for {name} at {:.0} Hz: accepted",
+                    1e6 / f64::from(c.param2.max(1.0))
                 ));
                 let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
                     command: c.command,
@@ -82,7 +85,7 @@ pub async fn run(st: Station, seen: watch::Sender<Seen>) {
                 let sev = format!("{:?}", txt.severity)
                     .trim_start_matches("MAV_SEVERITY_")
                     .to_string();
-                (st.print)(format!("{t:>7.1} {sev:<8} {text}"));
+                (st.print)(format!("{t:>7.1} s  {sev:<8} {text}"));
                 seen.send_modify(|s| {
                     s.calibrated |= text.starts_with("Calibrated");
                     if sev == "WARNING" || sev == "CRITICAL" {
@@ -115,7 +118,7 @@ fn line(t: f64, v: &[Option<f32>; 4], truth: f64) -> String {
         None => "-".into(),
     };
     format!(
-        "{t:>7.1}   MASS {} kg  MASS_SD {}  DMASS {}  MASS_EKF {}   (truth {truth:.3})",
+        "{t:>7.1} s  MASS {} kg  MASS_SD {}  DMASS {}  MASS_EKF {}   (truth {truth:.3})",
         f(v[0], false),
         f(v[1], false),
         f(v[2], true),

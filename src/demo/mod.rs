@@ -28,6 +28,17 @@ pub const PAYLOAD: PayloadStep = PayloadStep {
     at_s: 25.0,
     kg: 0.127,
 };
+/// What the columns of the ground station's lines mean, said once.
+const EXPLAIN: &str =
+    "  time: s since take-off (of flight time: the vehicle flies faster than real time)
+  MASS      the mass estimate, kg: over all data since take-off or since the last payload change
+  MASS_SD   its standard deviation, kg
+  DMASS     MASS minus the calibrated mass, kg (positive: heavier than calibrated)
+  MASS_EKF  the EKF's running estimate, kg (follows a change gradually)
+  After a pick-up MASS stays on the old mass until the change is decided (about 10 s: the
+  change test waits for enough evidence), then moves at once to the new one; MASS_EKF drifts
+  towards it meanwhile.";
+
 /// Time on the ground before each take-off, s.
 const GROUND_S: f64 = 5.0;
 /// The longest the demo waits for an answer of the daemon, s of wall time.
@@ -170,6 +181,7 @@ pub async fn run(mut cfg: Config, opts: DemoOptions) -> Result<DemoReport, DemoE
         "\nflight 2: 60 s at {m_ref:.3} kg, picks up {:.3} kg at {:.0} s (time since take-off)",
         PAYLOAD.kg, PAYLOAD.at_s
     ));
+    print(EXPLAIN.to_string());
     let mut s = Scenario::paper(m_ref, opts.seed.wrapping_add(1)).with_duration(60.0);
     s.pitch = true;
     s.payload = Some(PAYLOAD);
