@@ -37,6 +37,16 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// A 455 g reference flight in `d` and its calibration: (log, calibration).
+fn calibrated(d: &Path) -> (String, String) {
+    let (log, cal) = (d.join("ref.tlog"), d.join("cal.json"));
+    simulate(&log, &[]);
+    let flight = format!("{}:0.455", s(&log));
+    let o = massest(&["calibrate", "--flight", &flight, "--out", s(&cal)]);
+    assert!(o.status.success(), "{}", err(&o));
+    (s(&log).to_string(), s(&cal).to_string())
+}
+
 /// GIVEN a log WHEN replay is told to write its output over it THEN exit
 /// 2, the input named, the log untouched.
 #[test]
@@ -387,15 +397,7 @@ fn the_daemon_says_what_it_is_doing() {
 fn the_summary_reads_right() {
     let d = dir("summary");
     let p = |n: &str| d.join(n).display().to_string();
-    simulate(Path::new(&p("ref.tlog")), &[]);
-    let o = massest(&[
-        "calibrate",
-        "--flight",
-        &format!("{}:0.455", p("ref.tlog")),
-        "--out",
-        &p("cal.json"),
-    ]);
-    assert!(o.status.success(), "{}", err(&o));
+    let (_, cal) = calibrated(&d);
     let o = massest(&[
         "simulate",
         "--mass",
@@ -412,7 +414,7 @@ fn the_summary_reads_right() {
         "replay",
         &p("heavy.tlog"),
         "--calibration",
-        &p("cal.json"),
+        &cal,
         "--summary-json",
         &p("s.json"),
     ]);
@@ -439,20 +441,12 @@ fn the_summary_reads_right() {
 fn a_bad_calibration_is_described_in_words() {
     let d = dir("neglambda");
     let p = |n: &str| d.join(n).display().to_string();
-    simulate(Path::new(&p("ref.tlog")), &[]);
-    let o = massest(&[
-        "calibrate",
-        "--flight",
-        &format!("{}:0.455", p("ref.tlog")),
-        "--out",
-        &p("cal.json"),
-    ]);
-    assert!(o.status.success(), "{}", err(&o));
+    let (log, cal) = calibrated(&d);
     let mut v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(p("cal.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
     v["axes"]["roll"]["law"]["lambda_ref"] = serde_json::json!(-0.35);
     std::fs::write(p("neg.json"), v.to_string()).unwrap();
-    let o = massest(&["replay", &p("ref.tlog"), "--calibration", &p("neg.json")]);
+    let o = massest(&["replay", &log, "--calibration", &p("neg.json")]);
     assert_eq!(o.status.code(), Some(1));
     assert!(
         err(&o).contains("lambda -0.35 N s/m") && !err(&o).contains("DragLaw {"),

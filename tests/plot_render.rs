@@ -40,15 +40,15 @@ fn the_plot_renders_and_shows_the_band_limit_and_alerts() {
     let d = std::env::temp_dir().join(format!("massest-plot-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     let p = |n: &str| d.join(n).display().to_string();
-    massest(&[
-        "simulate",
-        "--mass",
-        "0.455",
-        "--axes",
-        "both",
-        "--out",
-        &p("ref.tlog"),
-    ]);
+    // a reference flight and a pick-up flight, both axes
+    let sim = |out: &str, extra: &[&str]| {
+        let mut args = vec![
+            "simulate", "--mass", "0.455", "--axes", "both", "--out", out,
+        ];
+        args.extend_from_slice(extra);
+        massest(&args);
+    };
+    sim(&p("ref.tlog"), &[]);
     massest(&[
         "calibrate",
         "--flight",
@@ -56,12 +56,7 @@ fn the_plot_renders_and_shows_the_band_limit_and_alerts() {
         "--out",
         &p("cal.json"),
     ]);
-    massest(&[
-        "simulate",
-        "--mass",
-        "0.455",
-        "--axes",
-        "both",
+    let pick = [
         "--seed",
         "2",
         "--duration",
@@ -70,9 +65,8 @@ fn the_plot_renders_and_shows_the_band_limit_and_alerts() {
         "25",
         "--payload-kg",
         "0.127",
-        "--out",
-        &p("pick.tlog"),
-    ]);
+    ];
+    sim(&p("pick.tlog"), &pick);
     massest(&[
         "replay",
         &p("pick.tlog"),
