@@ -120,7 +120,7 @@ pub struct MethodSummary {
 }
 
 /// Frame counters of a summary (interface.md).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct MessagesSummary {
     /// Frames read.
     pub read: u64,
@@ -169,7 +169,7 @@ pub struct ChangeSummary {
 }
 
 /// Sample counters of a summary.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct SamplesSummary {
     /// Samples the estimators used.
     pub used: u64,
@@ -232,17 +232,8 @@ impl Summary {
             segments: Vec::new(),
             changes: Vec::new(),
             alerts: Vec::new(),
-            messages: MessagesSummary {
-                read: 0,
-                corrupt: 0,
-                corrupt_bytes: 0,
-                unknown_id: 0,
-                by_type: BTreeMap::new(),
-            },
-            samples: SamplesSummary {
-                used: 0,
-                rejected: BTreeMap::new(),
-            },
+            messages: MessagesSummary::default(),
+            samples: SamplesSummary::default(),
         }
     }
 
@@ -266,14 +257,13 @@ pub fn replay<R: Read>(
     // log time minus sensor time of the latest sample (the driver runs on
     // the IMU's clock; the summary speaks log time)
     let mut to_log = 0.0;
+    // log time of the latest sample: outputs come only from samples
+    let mut log_t = 0.0;
     let stats = read_log(r, &cfg.reader, |input| {
-        let log_t = match &input {
-            Input::Sample(s) => {
-                to_log = s.t_s - s.sensor_s;
-                s.t_s
-            }
-            _ => last.as_ref().map_or(0.0, |o| o.t_s + to_log),
-        };
+        if let Input::Sample(s) = &input {
+            to_log = s.t_s - s.sensor_s;
+            log_t = s.t_s;
+        }
         for ev in driver.feed(input) {
             if let Event::Output(out) = ev {
                 on_row(&Row::of(&out, log_t, to_log));

@@ -37,6 +37,18 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// What the daemon wrote to standard error in its first `ms` of running.
+fn daemon_stderr(args: &[&str], ms: u64) -> String {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_massest"))
+        .args(args)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(ms));
+    child.kill().unwrap();
+    err(&child.wait_with_output().unwrap())
+}
+
 /// A 455 g reference flight in `d` and its calibration: (log, calibration).
 fn calibrated(d: &Path) -> (String, String) {
     let (log, cal) = (d.join("ref.tlog"), d.join("cal.json"));
@@ -368,16 +380,15 @@ fn enum_errors_list_the_values() {
 #[test]
 fn the_daemon_says_what_it_is_doing() {
     let d = dir("says");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_massest"))
-        .args(["run", "--connect", "udpin:127.0.0.1:0", "--calibration"])
-        .arg(d.join("none-yet.json"))
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    child.kill().unwrap();
-    let o = child.wait_with_output().unwrap();
-    let text = err(&o);
+    let cal = d.join("none-yet.json");
+    let run = [
+        "run",
+        "--connect",
+        "udpin:127.0.0.1:0",
+        "--calibration",
+        s(&cal),
+    ];
+    let text = daemon_stderr(&run, 1500);
     assert!(
         text.contains("configuration: the embedded defaults"),
         "{text}"
@@ -474,24 +485,17 @@ fn a_refused_link_is_said_once() {
 /// An unwritable status file is warned about once, not every second.
 #[test]
 fn an_unwritable_status_file_is_warned_once() {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_massest"))
-        .args([
-            "run",
-            "--connect",
-            "udpin:127.0.0.1:0",
-            "--status-file",
-            "/nonexistent-dir/status.json",
-        ])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(3500));
-    child.kill().unwrap();
-    let o = child.wait_with_output().unwrap();
+    let run = [
+        "run",
+        "--connect",
+        "udpin:127.0.0.1:0",
+        "--status-file",
+        "/nonexistent-dir/status.json",
+    ];
+    let text = daemon_stderr(&run, 3500);
     assert_eq!(
-        err(&o).matches("/nonexistent-dir/status.json").count(),
+        text.matches("/nonexistent-dir/status.json").count(),
         1,
-        "{}",
-        err(&o)
+        "{text}"
     );
 }

@@ -51,30 +51,41 @@ fn refuse_twice(
     spec: &str,
     seen: &mut Vec<(PathBuf, String, u64, u64)>,
 ) -> anyhow::Result<()> {
-    let Ok(bytes) = std::fs::read(path) else {
-        // a missing file is reported where it is opened
+    // a missing file is reported where it is opened
+    let Ok((len, digest)) = digest(path) else {
         return Ok(());
     };
     let canon = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
-    let digest = fnv1a(&bytes);
     if let Some((_, first, _, _)) = seen
         .iter()
-        .find(|(c, _, len, d)| *c == canon || (*len == bytes.len() as u64 && *d == digest))
+        .find(|(c, _, l, d)| *c == canon || (*l == len && *d == digest))
     {
         return Err(UsageError(format!(
             "--flight {spec}: the same log as --flight {first}; each calibration flight counts once"
         ))
         .into());
     }
-    seen.push((canon, spec.to_string(), bytes.len() as u64, digest));
+    seen.push((canon, spec.to_string(), len, digest));
     Ok(())
 }
 
-/// A 64-bit FNV-1a digest (to recognise the same bytes under two names).
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
-    })
+/// The file's length and 64-bit FNV-1a digest (to recognise the same
+/// bytes under two names), read in chunks.
+fn digest(path: &std::path::Path) -> std::io::Result<(u64, u64)> {
+    use std::io::Read;
+    let mut f = std::fs::File::open(path)?;
+    let mut buf = vec![0u8; 1 << 16];
+    let (mut len, mut h) = (0u64, 0xcbf2_9ce4_8422_2325u64);
+    loop {
+        let n = f.read(&mut buf)?;
+        if n == 0 {
+            return Ok((len, h));
+        }
+        len += n as u64;
+        h = buf[..n]
+            .iter()
+            .fold(h, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3));
+    }
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {

@@ -94,24 +94,15 @@ impl Link {
 
     /// Opens (or, for `tcpin`, waits for the next client of) the link.
     pub async fn open(&mut self) -> io::Result<VehicleLink> {
-        let udp = match &self.spec {
-            LinkSpec::UdpIn(_) => true,
-            LinkSpec::Address(a) => a.starts_with("udp"),
-            LinkSpec::TcpIn(_) => false,
-        };
-        if udp {
-            if self.udp_used {
-                return Err(io::Error::other("UDP link already open"));
-            }
-            self.udp_used = true;
-            let link = match &self.spec {
-                LinkSpec::UdpIn(sock) => UdpLink::udpin(sock.try_clone()?)?,
-                LinkSpec::Address(a) => UdpLink::open(a)?,
-                LinkSpec::TcpIn(_) => return Err(io::Error::other("tcpin is not UDP")),
-            };
-            return Ok(VehicleLink::Udp(Arc::new(link)));
-        }
         let mut conn: AsyncConnection<MavMessage> = match &self.spec {
+            LinkSpec::UdpIn(sock) => {
+                let sock = sock.try_clone()?;
+                return self.udp(|| UdpLink::udpin(sock));
+            }
+            LinkSpec::Address(a) if a.starts_with("udp") => {
+                let a = a.clone();
+                return self.udp(|| UdpLink::open(&a));
+            }
             LinkSpec::TcpIn(l) => {
                 if self.listener.is_none() {
                     let std = l.try_clone()?;
@@ -128,11 +119,18 @@ impl Link {
                 self.accept().await?
             }
             LinkSpec::Address(a) => ::mavlink::connect_async::<MavMessage>(a).await?,
-            LinkSpec::UdpIn(_) => return Err(io::Error::other("udpin is opened above")),
         };
         conn.set_protocol_version(MavlinkVersion::V2);
         conn.set_allow_recv_any_version(true);
         Ok(VehicleLink::Stream(Arc::new(conn)))
+    }
+
+    /// A UDP link opens once (a datagram socket does not end and reopen).
+    fn udp(&mut self, open: impl FnOnce() -> io::Result<UdpLink>) -> io::Result<VehicleLink> {
+        if std::mem::replace(&mut self.udp_used, true) {
+            return Err(io::Error::other("UDP link already open"));
+        }
+        Ok(VehicleLink::Udp(Arc::new(open()?)))
     }
 
     async fn accept(&mut self) -> io::Result<AsyncConnection<MavMessage>> {

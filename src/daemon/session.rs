@@ -23,6 +23,7 @@ use crate::mavlink::dialect::{
     SCALED_IMU_DATA, SCALED_IMU2_DATA, SCALED_IMU3_DATA,
 };
 use crate::mavlink::encode;
+use crate::pipeline::Output;
 use ::mavlink::MessageData;
 use std::future::Future;
 use std::time::Duration;
@@ -229,7 +230,8 @@ impl Session {
                     self.request_streams().await;
                 }
                 if disarmed {
-                    self.control(Input::Disarmed { unix_s: unix_now() });
+                    self.handover
+                        .control(Input::Disarmed { unix_s: unix_now() });
                     self.vehicle.land_sent = false;
                 }
             }
@@ -264,7 +266,7 @@ impl Session {
             tracing::warn!("unsigned calibration command refused");
         }
         if ok {
-            self.control(if kg > 0.0 {
+            self.handover.control(if kg > 0.0 {
                 Input::CalibrationStart {
                     mass_kg: kg,
                     until_disarmed: true,
@@ -277,10 +279,6 @@ impl Session {
             let ack = encode::command_ack(MavCmd::MAV_CMD_USER_1, ok);
             self.publisher.send(v.system, &ack).await;
         }
-    }
-
-    fn control(&mut self, input: Input) {
-        self.handover.control(input);
     }
 
     async fn request_streams(&mut self) {
@@ -310,10 +308,8 @@ impl Session {
         let system = self.vehicle.id.map(|v| v.system);
         match ev {
             EstimatorEvent::Output(out, arrived) => {
+                self.count_alerts(&out);
                 for a in &out.alerts {
-                    self.report.alerts += 1;
-                    self.status.alert(a);
-                    tracing::warn!(severity = ?a.severity, "{}", a.text);
                     self.publisher
                         .text(system, a.severity, a.text.clone())
                         .await;
@@ -332,9 +328,7 @@ impl Session {
                     self.status.alert_delay_ms_last = Some(ms);
                     self.status.alert_delay_ms_max = self.status.alert_delay_ms_max.max(ms);
                 }
-                if out.mass.is_some() || out.ratio.iter().any(|r| r.is_some()) {
-                    self.publisher.latest = Some(*out);
-                }
+                self.keep_latest(out);
             }
             EstimatorEvent::Text(sev, text) => {
                 tracing::info!("{text}");
@@ -347,14 +341,24 @@ impl Session {
     /// decisions): counted and kept for the status file, not sent.
     pub fn record_late(&mut self, ev: EstimatorEvent) {
         if let EstimatorEvent::Output(out, _) = ev {
-            for a in &out.alerts {
-                self.report.alerts += 1;
-                self.status.alert(a);
-                tracing::warn!(severity = ?a.severity, "{} (after the link closed)", a.text);
-            }
-            if out.mass.is_some() || out.ratio.iter().any(|r| r.is_some()) {
-                self.publisher.latest = Some(*out);
-            }
+            self.count_alerts(&out);
+            self.keep_latest(out);
+        }
+    }
+
+    /// Every alert of a re-solve, counted, kept in the status file and logged.
+    fn count_alerts(&mut self, out: &Output) {
+        for a in &out.alerts {
+            self.report.alerts += 1;
+            self.status.alert(a);
+            tracing::warn!(severity = ?a.severity, "{}", a.text);
+        }
+    }
+
+    /// The re-solve as the estimate to publish, when it has one.
+    fn keep_latest(&mut self, out: Box<Output>) {
+        if out.mass.is_some() || out.ratio.iter().any(|r| r.is_some()) {
+            self.publisher.latest = Some(*out);
         }
     }
 
