@@ -28,11 +28,14 @@ pub enum ConfigError {
     },
 }
 
-/// Which IMU message feeds the estimator.
+/// Which IMU message feeds the estimator. The MAVLink names apply to
+/// tlogs and links; the onboard-log names to ULog and DataFlash logs. With
+/// "auto", each format takes its usual one (docs/flight-logs.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ImuSource {
-    /// The first that streams.
+    /// The first that streams (MAVLink); sensor_combined, else vehicle_imu,
+    /// else sensor_gyro with sensor_accel (ULog); IMU (DataFlash).
     Auto,
     /// RAW_IMU.
     RawImu,
@@ -44,9 +47,38 @@ pub enum ImuSource {
     ScaledImu3,
     /// HIGHRES_IMU.
     HighresImu,
+    /// ULog sensor_combined.
+    SensorCombined,
+    /// ULog vehicle_imu (instance `input.imu_instance`).
+    VehicleImu,
+    /// ULog sensor_gyro with the latest sensor_accel (instance `input.imu_instance`).
+    SensorGyro,
+    /// DataFlash IMU (instance `input.imu_instance`).
+    Imu,
 }
 
-/// Which message carries the pilot's reference.
+impl ImuSource {
+    /// The MAVLink message this names; None for "auto" and for the names
+    /// of onboard-log topics, which on a MAVLink link mean "auto" (and a
+    /// MAVLink name means "auto" when reading an onboard log).
+    pub fn mavlink(self) -> Option<Self> {
+        match self {
+            Self::RawImu
+            | Self::ScaledImu
+            | Self::ScaledImu2
+            | Self::ScaledImu3
+            | Self::HighresImu => Some(self),
+            Self::Auto | Self::SensorCombined | Self::VehicleImu | Self::SensorGyro | Self::Imu => {
+                None
+            }
+        }
+    }
+}
+
+/// Which message carries the pilot's reference. Each name belongs to one
+/// format, and each of a family reads its equivalent in the other formats
+/// ([`ReferenceSource::family`]), so one setting serves tlogs, ULog and
+/// DataFlash logs alike.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ReferenceSource {
@@ -58,6 +90,46 @@ pub enum ReferenceSource {
     AttitudeTarget,
     /// NAV_CONTROLLER_OUTPUT nav_roll, nav_pitch.
     NavControllerOutput,
+    /// ULog manual_control_setpoint sticks.
+    ManualControlSetpoint,
+    /// ULog vehicle_attitude_setpoint q_d.
+    VehicleAttitudeSetpoint,
+    /// ULog vehicle_rates_setpoint roll and pitch rates.
+    VehicleRatesSetpoint,
+    /// DataFlash RCIN channels.
+    Rcin,
+    /// DataFlash ATT DesRoll, DesPitch.
+    Att,
+}
+
+/// What a reference source measures, whatever the format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReferenceFamily {
+    /// RC PWM of the roll and pitch channels: RC_CHANNELS, input_rc, RCIN.
+    RcPwm,
+    /// Normalised sticks: MANUAL_CONTROL, manual_control_setpoint.
+    Sticks,
+    /// The attitude set point: ATTITUDE_TARGET, vehicle_attitude_setpoint, ATT.
+    Attitude,
+    /// The rate set point: vehicle_rates_setpoint (no MAVLink or DataFlash equivalent read).
+    Rates,
+    /// The navigation controller's roll and pitch: NAV_CONTROLLER_OUTPUT.
+    Navigation,
+}
+
+impl ReferenceSource {
+    /// The family: the one table of which message each format reads.
+    pub fn family(self) -> ReferenceFamily {
+        match self {
+            Self::RcChannels | Self::Rcin => ReferenceFamily::RcPwm,
+            Self::ManualControl | Self::ManualControlSetpoint => ReferenceFamily::Sticks,
+            Self::AttitudeTarget | Self::VehicleAttitudeSetpoint | Self::Att => {
+                ReferenceFamily::Attitude
+            }
+            Self::VehicleRatesSetpoint => ReferenceFamily::Rates,
+            Self::NavControllerOutput => ReferenceFamily::Navigation,
+        }
+    }
 }
 
 /// `[link]`.
@@ -120,6 +192,8 @@ pub struct VehicleConfig {
 pub struct InputConfig {
     /// IMU message.
     pub imu_source: ImuSource,
+    /// IMU instance of an onboard log.
+    pub imu_instance: u8,
     /// Reference message.
     pub reference_source: ReferenceSource,
     /// Roll stick channel.
@@ -279,7 +353,7 @@ impl Config {
     pub fn validate(&self) -> Result<(), ConfigError> {
         let d = &self.daemon;
         let i = &self.input;
-        let checks: [(&'static str, f64, f64, f64, &'static str); 33] = [
+        let checks: [(&'static str, f64, f64, f64, &'static str); 34] = [
             (
                 "daemon.udp_drain_ms",
                 self.daemon.udp_drain_ms as f64,
@@ -387,6 +461,13 @@ impl Config {
                 1.0,
                 8.0,
                 "1..8",
+            ),
+            (
+                "input.imu_instance",
+                f64::from(self.input.imu_instance),
+                0.0,
+                7.0,
+                "0..7",
             ),
             (
                 "input.rc_pitch_channel",
@@ -539,12 +620,12 @@ const ENUMS: [(&str, &str, &str); 3] = [
     (
         "ImuSource",
         "input.imu_source",
-        "\"auto\", \"raw_imu\", \"scaled_imu\", \"scaled_imu2\", \"scaled_imu3\" or \"highres_imu\"",
+        "\"auto\", \"raw_imu\", \"scaled_imu\", \"scaled_imu2\", \"scaled_imu3\", \"highres_imu\", \"sensor_combined\", \"vehicle_imu\", \"sensor_gyro\" or \"imu\"",
     ),
     (
         "ReferenceSource",
         "input.reference_source",
-        "\"rc_channels\", \"manual_control\", \"attitude_target\" or \"nav_controller_output\"",
+        "\"rc_channels\", \"manual_control\", \"attitude_target\", \"nav_controller_output\", \"manual_control_setpoint\", \"vehicle_attitude_setpoint\", \"vehicle_rates_setpoint\", \"rcin\" or \"att\"",
     ),
 ];
 

@@ -1,13 +1,16 @@
 //! Messages to gated flight samples: the decoder, the gate and the rate
 //! check, the one path that replay, calibration and the daemon share.
 //! [`Ingest`] takes one message at a time (the daemon); [`read_log`] a
-//! whole tlog (replay, calibration).
+//! whole log (replay, calibration): a tlog, a PX4 ULog or an ArduPilot
+//! DataFlash log, told apart by content, each format's records mapped by
+//! its decoder onto the same events, which then take the one path.
 
 use crate::driver::Input;
 use crate::gate::{Gate, GateConfig, Gated, Rejects};
+use crate::logs::{LogFormat, RecordStats, SNIFF_BYTES, dataflash, ulog};
 use crate::mavlink::decode::{DecodeCounters, Decoder, DecoderConfig, Event, VehicleId};
 use crate::mavlink::dialect::MavMessage;
-use crate::mavlink::tlog::{TlogReader, TlogStats};
+use crate::mavlink::tlog::TlogReader;
 use crate::sample::AxisSample;
 use serde::Serialize;
 use std::io::{self, Read};
@@ -82,6 +85,13 @@ pub enum Ingested {
     Sample(FlightSample),
     /// An IMU sample that is not for the estimators (ground, rejected, rate).
     Imu,
+    /// The armed state from an onboard log (no heartbeat, no vehicle id).
+    Armed {
+        /// Armed now.
+        armed: bool,
+        /// Just disarmed (a flight ended).
+        disarmed: bool,
+    },
     /// The vehicle's heartbeat; `disarmed` when it just went from armed to disarmed.
     Heartbeat {
         /// Armed now.
@@ -109,6 +119,7 @@ pub struct Ingest {
     /// In-flight samples not passed on because the rate is out of range.
     pub rate_out_of_range: u64,
     armed: bool,
+    ever_armed: bool,
     t0_us: Option<u64>,
 }
 
@@ -122,6 +133,7 @@ impl Ingest {
             used: 0,
             rate_out_of_range: 0,
             armed: false,
+            ever_armed: false,
             t0_us: None,
         }
     }
@@ -129,28 +141,40 @@ impl Ingest {
     /// One message from `(system, component)` at the caller's time `t_s`.
     pub fn push(&mut self, t_s: f64, system: u8, component: u8, msg: &MavMessage) -> Ingested {
         match self.decoder.decode(system, component, msg) {
-            Some(Event::Armed(a)) => {
-                self.gate.set_armed(a);
-                let disarmed = self.armed && !a;
-                self.armed = a;
-                match self.decoder.vehicle() {
+            Some(ev) => match self.apply(t_s, ev) {
+                Ingested::Armed { armed, disarmed } => match self.decoder.vehicle() {
                     Some(vehicle) => Ingested::Heartbeat {
-                        armed: a,
+                        armed,
                         disarmed,
                         vehicle,
                     },
                     None => Ingested::Other,
-                }
+                },
+                other => other,
+            },
+            None => Ingested::Other,
+        }
+    }
+
+    /// One decoded event at the caller's time `t_s`, from any format.
+    pub fn apply(&mut self, t_s: f64, ev: Event) -> Ingested {
+        match ev {
+            Event::Armed(a) => {
+                self.gate.set_armed(a);
+                let disarmed = self.armed && !a;
+                self.armed = a;
+                self.ever_armed |= a;
+                Ingested::Armed { armed: a, disarmed }
             }
-            Some(Event::Landed(l)) => {
+            Event::Landed(l) => {
                 self.gate.set_landed(l);
                 Ingested::Other
             }
-            Some(Event::Reference { roll, pitch }) => {
+            Event::Reference { roll, pitch } => {
                 self.gate.set_reference(roll, pitch);
                 Ingested::Other
             }
-            Some(Event::Imu(s)) => {
+            Event::Imu(s) => {
                 let t0 = *self.t0_us.get_or_insert(s.t_us);
                 if s.t_us < t0 {
                     self.t0_us = Some(s.t_us);
@@ -187,16 +211,22 @@ impl Ingest {
                     }
                 }
             }
-            None => Ingested::Other,
         }
+    }
+
+    /// The vehicle was armed at some point.
+    pub fn ever_armed(&self) -> bool {
+        self.ever_armed
     }
 }
 
 /// What reading a log saw.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LogStats {
-    /// The tlog reader's counters.
-    pub messages: TlogStats,
+    /// The log's format.
+    pub format: LogFormat,
+    /// The reader's counters.
+    pub messages: RecordStats,
     /// What the decoder dropped.
     pub decode: DecodeCounters,
     /// What the gate rejected.
@@ -207,42 +237,119 @@ pub struct LogStats {
     pub used: u64,
     /// Measured IMU rate, Hz.
     pub imu_rate_hz: Option<f64>,
-    /// Log time of the first and last record, us since the epoch.
+    /// The log's first and last time, us: record timestamps since the Unix
+    /// epoch (tlog), the header's start and the largest data timestamp
+    /// since boot (ULog, as pyulog), the first and largest `TimeUS` since
+    /// boot (DataFlash).
     pub span_us: Option<(u64, u64)>,
+    /// The autopilot reported itself armed at some point.
+    pub ever_armed: bool,
 }
 
-/// Reads a tlog and calls `on_input` with what the estimator driver is
-/// fed from it, as the daemon feeds it live: every gated flight sample
-/// (short holes filled) and every disarm, at the record's time.
-pub fn read_log<R: Read>(
-    r: R,
-    cfg: &ReaderConfig,
-    mut on_input: impl FnMut(Input),
-) -> io::Result<LogStats> {
-    let mut reader = TlogReader::new(r);
-    let mut ingest = Ingest::new(*cfg);
-    let mut first = None;
-    let mut last = 0;
-    while let Some(rec) = reader.next_record()? {
-        let t0 = *first.get_or_insert(rec.t_us);
-        last = rec.t_us;
-        let Some(msg) = rec.message else { continue };
-        let t_s = rec.t_us.saturating_sub(t0) as f64 * 1e-6;
-        match ingest.push(t_s, rec.system_id, rec.component_id, &msg) {
-            Ingested::Sample(s) => s.with_fill().for_each(|s| on_input(Input::Sample(s))),
-            Ingested::Heartbeat { disarmed: true, .. } => on_input(Input::Disarmed {
-                unix_s: rec.t_us / 1_000_000,
-            }),
+impl LogStats {
+    /// The log's duration, s.
+    pub fn duration_s(&self) -> Option<f64> {
+        self.span_us.map(|(a, b)| b.saturating_sub(a) as f64 * 1e-6)
+    }
+}
+
+/// The ingest of one log and what it hands the driver.
+struct Feed<'a, F: FnMut(Input)> {
+    ingest: Ingest,
+    on_input: &'a mut F,
+}
+
+impl<F: FnMut(Input)> Feed<'_, F> {
+    /// Passes on what `ingested` means to the driver at log time `unix_s`.
+    fn pass(&mut self, ingested: Ingested, unix_s: u64) {
+        match ingested {
+            Ingested::Sample(s) => s
+                .with_fill()
+                .for_each(|s| (self.on_input)(Input::Sample(s))),
+            Ingested::Heartbeat { disarmed: true, .. } | Ingested::Armed { disarmed: true, .. } => {
+                (self.on_input)(Input::Disarmed { unix_s })
+            }
             _ => {}
         }
     }
-    Ok(LogStats {
-        messages: reader.stats().clone(),
-        decode: ingest.decoder.counters.clone(),
-        rejects: ingest.gate.rejects,
-        rate_out_of_range: ingest.rate_out_of_range,
-        used: ingest.used,
-        imu_rate_hz: ingest.gate.period_s().map(|p| 1.0 / p),
-        span_us: first.map(|f| (f, last)),
-    })
+
+    fn event(&mut self, t_s: f64, unix_s: u64, ev: Event) {
+        let ingested = self.ingest.apply(t_s, ev);
+        self.pass(ingested, unix_s);
+    }
+
+    fn stats(
+        self,
+        format: LogFormat,
+        messages: RecordStats,
+        decode: DecodeCounters,
+        span_us: Option<(u64, u64)>,
+    ) -> LogStats {
+        let i = self.ingest;
+        LogStats {
+            format,
+            messages,
+            decode,
+            rejects: i.gate.rejects,
+            rate_out_of_range: i.rate_out_of_range,
+            used: i.used,
+            imu_rate_hz: i.gate.period_s().map(|p| 1.0 / p),
+            span_us,
+            ever_armed: i.ever_armed,
+        }
+    }
+}
+
+/// Reads a log (tlog, ULog or DataFlash, by its content) and calls
+/// `on_input` with what the estimator driver is fed from it, as the daemon
+/// feeds it live: every gated flight sample (short holes filled) and every
+/// disarm, at the record's time.
+pub fn read_log<R: Read>(
+    mut r: R,
+    cfg: &ReaderConfig,
+    mut on_input: impl FnMut(Input),
+) -> io::Result<LogStats> {
+    let mut prefix = Vec::with_capacity(SNIFF_BYTES);
+    (&mut r).take(SNIFF_BYTES as u64).read_to_end(&mut prefix)?;
+    let format = LogFormat::sniff(&prefix);
+    let src = io::Cursor::new(prefix).chain(r);
+    let mut feed = Feed {
+        ingest: Ingest::new(*cfg),
+        on_input: &mut on_input,
+    };
+    match format {
+        LogFormat::Tlog => {
+            let mut reader = TlogReader::new(src);
+            let mut first = None;
+            let mut last = 0;
+            while let Some(rec) = reader.next_record()? {
+                let t0 = *first.get_or_insert(rec.t_us);
+                last = rec.t_us;
+                let Some(msg) = rec.message else { continue };
+                let t_s = rec.t_us.saturating_sub(t0) as f64 * 1e-6;
+                let ingested = feed.ingest.push(t_s, rec.system_id, rec.component_id, &msg);
+                feed.pass(ingested, rec.t_us / 1_000_000);
+            }
+            let decode = feed.ingest.decoder.counters.clone();
+            let messages = reader.stats().clone();
+            Ok(feed.stats(format, messages, decode, first.map(|f| (f, last))))
+        }
+        LogFormat::Ulog => {
+            let read = ulog::read_events(src, cfg.decoder, |t_us, ev| {
+                feed.event(t_us as f64 * 1e-6, t_us / 1_000_000, ev);
+            })?;
+            Ok(feed.stats(
+                format,
+                read.stats,
+                read.decode,
+                Some((read.start_us, read.last_us)),
+            ))
+        }
+        LogFormat::DataFlash => {
+            let read = dataflash::read_events(src, cfg.decoder, |t_us, ev| {
+                feed.event(t_us as f64 * 1e-6, t_us / 1_000_000, ev);
+            })?;
+            Ok(feed.stats(format, read.stats, read.decode, read.span_us))
+        }
+    }
 }

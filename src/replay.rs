@@ -9,6 +9,7 @@ use crate::detect::{Alert, Severity};
 use crate::driver::{Driver, DriverConfig, Event, Input};
 use crate::estimate::Method;
 pub use crate::ingest::{FlightSample, Ingest, Ingested, LogStats, ReaderConfig, read_log};
+use crate::logs::LogFormat;
 use crate::pipeline::{Output, Pipeline};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -119,19 +120,26 @@ pub struct MethodSummary {
     pub caveat: Option<String>,
 }
 
-/// Frame counters of a summary (interface.md).
+/// Record counters of a summary (interface.md), in any format.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct MessagesSummary {
-    /// Frames read.
+    /// Records read (MAVLink frames, ULog data records, DataFlash records).
     pub read: u64,
     /// Stretches skipped to resynchronise.
     pub corrupt: u64,
     /// Bytes in them.
     pub corrupt_bytes: u64,
-    /// Frames of unknown message ids.
+    /// Records of unknown ids.
     pub unknown_id: u64,
-    /// Frames per type.
+    /// Records whose size or payload did not match their format.
+    pub undecodable: u64,
+    /// Records per type (ULog: per topic, `name[multi_id]` for multi_id > 0).
     pub by_type: BTreeMap<String, u64>,
+    /// Dropouts the logger recorded (ULog; 0 for the other formats).
+    pub dropouts: u64,
+    /// The log's duration, s (ULog: pyulog's, last data timestamp minus the
+    /// header's start).
+    pub duration_s: Option<f64>,
 }
 
 /// One segment of a summary (interface.md), log time.
@@ -182,11 +190,11 @@ pub struct SamplesSummary {
 pub struct Summary {
     /// The log.
     pub file: String,
-    /// Its format ("tlog").
+    /// Its format: "tlog", "ulog" or "dataflash".
     pub format: String,
     /// "ok", "no_calibration", "imu_rate_too_low", "no_imu", "no_flight",
-    /// "too_short", "not_a_log" (no MAVLink frame at all) or "error" (the
-    /// file could not be read: see `note`).
+    /// "too_short", "not_a_log" (no record of any supported format) or
+    /// "error" (the file could not be read: see `note`).
     pub status: String,
     /// The status in words.
     pub note: String,
@@ -294,13 +302,18 @@ struct Outcome<'a> {
 fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (&'static str, String) {
     let (lo, hi) = (cfg.reader.min_rate_hz, cfg.reader.max_rate_hz);
     if stats.messages.read == 0 {
-        return (
-            "not_a_log",
-            format!(
-                "not a MAVLink log ({} frames in {} bytes)",
-                stats.messages.read, stats.messages.bytes
+        let note = match stats.format {
+            LogFormat::Tlog => format!(
+                "not a log: no MAVLink frame, ULog header or DataFlash FMT record in {} bytes",
+                stats.messages.bytes
             ),
-        );
+            f => format!(
+                "no records: a {} header and no record in {} bytes",
+                f.name(),
+                stats.messages.bytes
+            ),
+        };
+        return ("not_a_log", note);
     }
     match (&o.setup_error, stats.imu_rate_hz, o.pipeline, o.last) {
         (Some(e), _, _, _) => ("error", format!("pipeline: {e}")),
@@ -309,13 +322,58 @@ fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (&'static st
             "imu_rate_too_low",
             format!("IMU at {hz:.1} Hz, outside {lo:.0} to {hi:.0} Hz: too slow to estimate, nothing estimated, no alert"),
         ),
-        (_, _, None, _) => ("no_flight", "no armed flight with a pilot reference in the log".to_string()),
-        (_, _, Some(_), None) => ("too_short", format!("less than {:.0} s of flight", cfg.driver.pipeline.min_window_s)),
+        (_, _, None, _) if !stats.ever_armed => (
+            "no_flight",
+            "disarmed throughout: no flight to estimate from, nothing estimated, no alert".to_string(),
+        ),
+        (_, _, None, _) => (
+            "no_flight",
+            format!(
+                "armed, but no flight sample: {}; nothing estimated, no alert",
+                no_sample_reason(stats)
+            ),
+        ),
+        (_, _, Some(_), None) => (
+            "too_short",
+            format!(
+                "{} usable flight samples, less than the {:.0} s an estimate needs: nothing estimated, no alert",
+                stats.used, cfg.driver.pipeline.min_window_s
+            ),
+        ),
         _ if !o.calibrated => (
             "no_calibration",
             "no calibration: the ratios a = lambda/m are reported; a mass needs one (massest calibrate)".to_string(),
         ),
         _ => ("ok", "mass estimated".to_string()),
+    }
+}
+
+/// Why an armed log gave no flight sample, from the counters.
+fn no_sample_reason(stats: &LogStats) -> String {
+    let r = &stats.rejects;
+    let reasons = [
+        (
+            r.no_reference,
+            "in flight before any pilot reference (input.reference_source)",
+        ),
+        (
+            r.gap,
+            "the IMU stream has holes longer than input.gap_periods",
+        ),
+        (r.ground, "the autopilot reports the vehicle on the ground"),
+        (stats.rate_out_of_range, "the IMU rate is out of range"),
+        (
+            r.nan + r.saturated,
+            "the IMU values are not finite or saturated",
+        ),
+    ];
+    match reasons
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .max_by_key(|(n, _)| *n)
+    {
+        Some((n, why)) => format!("{n} samples rejected, most because {why}"),
+        None => "no IMU sample while armed".to_string(),
     }
 }
 
@@ -428,7 +486,7 @@ fn summarise(
     let headline = estimates.get(method);
     Summary {
         file: file.to_string(),
-        format: "tlog".to_string(),
+        format: stats.format.name().to_string(),
         status: status.to_string(),
         note,
         imu_rate_hz: stats.imu_rate_hz,
@@ -451,7 +509,10 @@ fn summarise(
             corrupt: m.corrupt,
             corrupt_bytes: m.corrupt_bytes,
             unknown_id: m.unknown_id,
+            undecodable: m.undecodable,
             by_type: m.by_type.clone(),
+            dropouts: m.dropouts,
+            duration_s: stats.duration_s(),
         },
         samples: SamplesSummary {
             used: stats.used,

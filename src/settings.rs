@@ -58,6 +58,7 @@ pub fn reader(cfg: &Config) -> ReaderConfig {
         decoder: DecoderConfig {
             system_id: cfg.vehicle.system_id,
             imu: i.imu_source,
+            imu_instance: i.imu_instance,
             reference: i.reference_source,
             rc_roll_channel: i.rc_roll_channel,
             rc_pitch_channel: i.rc_pitch_channel,

@@ -147,8 +147,14 @@ fn replay_reports_every_file_and_fails_on_non_logs() {
         status,
         ["not_a_log", "not_a_log", "error", "no_calibration"]
     );
-    assert_eq!(v[0]["note"], "not a MAVLink log (0 frames in 0 bytes)");
-    assert_eq!(v[1]["note"], "not a MAVLink log (0 frames in 25 bytes)");
+    assert_eq!(
+        v[0]["note"],
+        "not a log: no MAVLink frame, ULog header or DataFlash FMT record in 0 bytes"
+    );
+    assert_eq!(
+        v[1]["note"],
+        "not a log: no MAVLink frame, ULog header or DataFlash FMT record in 25 bytes"
+    );
     assert!(v[2]["note"].as_str().unwrap().contains("missing.tlog"));
     assert!(
         err(&o).contains("3 of 4 file(s) could not be replayed"),

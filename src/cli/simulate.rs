@@ -2,6 +2,7 @@
 
 use super::{Axes, UsageError};
 use anyhow::Context;
+use massest::logs::simulated::{write_dataflash, write_ulog};
 use massest::mavlink::flight_log::{LogOptions, write_flight};
 use massest::sim::{Mismatch, PayloadStep, Scenario, simulate};
 use serde_json::json;
@@ -14,7 +15,7 @@ pub struct Args {
     /// Mass at take-off, kg.
     #[arg(long)]
     pub mass: f64,
-    /// The tlog to write.
+    /// The log to write.
     #[arg(long)]
     pub out: PathBuf,
     /// Seed.
@@ -51,9 +52,24 @@ pub struct Args {
     /// drag growing with thrust, body drag, wind gusts, climb and sink.
     #[arg(long)]
     pub mismatch: bool,
-    /// MAVLink version of the frames.
+    /// MAVLink version of the frames (tlog only).
     #[arg(long, default_value_t = 2)]
     pub mavlink: u8,
+    /// The log to write: a MAVLink tlog, or the onboard log PX4 (ulog) or
+    /// ArduPilot (dataflash) would write of the same flight.
+    #[arg(long, value_enum, default_value_t = OutFormat::Tlog)]
+    pub format: OutFormat,
+}
+
+/// `--format` of simulate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OutFormat {
+    /// MAVLink telemetry log.
+    Tlog,
+    /// PX4 ULog.
+    Ulog,
+    /// ArduPilot DataFlash (.bin).
+    Dataflash,
 }
 
 fn usage(msg: String) -> anyhow::Error {
@@ -128,8 +144,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     };
     let file =
         std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let takeoff_s = write_flight(BufWriter::new(file), &s, &flight, &opts)
-        .with_context(|| format!("writing {}", a.out.display()))?;
+    let w = BufWriter::new(file);
+    let takeoff_s = match a.format {
+        OutFormat::Tlog => write_flight(w, &s, &flight, &opts),
+        OutFormat::Ulog => write_ulog(w, &s, &flight, &opts),
+        OutFormat::Dataflash => write_dataflash(w, &s, &flight, &opts),
+    }
+    .with_context(|| format!("writing {}", a.out.display()))?;
     let sidecar = PathBuf::from(format!("{}.json", a.out.display()));
     let truth = json!({
         "generator": "massest simulate",
@@ -150,14 +171,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "gyro_bias_rad_s": a.gyro_bias,
         "accel_bias_m_s2": a.accel_bias,
         "seed": a.seed,
-        "mavlink": a.mavlink,
+        "format": format!("{:?}", a.format).to_lowercase(),
+        "mavlink": (a.format == OutFormat::Tlog).then_some(a.mavlink),
         "mismatch": a.mismatch.then_some(s.mismatch),
     });
     std::fs::write(&sidecar, serde_json::to_string_pretty(&truth)? + "\n")
         .with_context(|| format!("writing {}", sidecar.display()))?;
     println!(
-        "wrote {} ({:.0} s flight at {:.3} kg{}, {} Hz, {} axes) and {}",
+        "wrote {} ({}, {:.0} s flight at {:.3} kg{}, {} Hz, {} axes) and {}",
         a.out.display(),
+        format!("{:?}", a.format).to_lowercase(),
         a.duration,
         a.mass,
         payload.map_or(String::new(), |p| format!(

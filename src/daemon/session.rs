@@ -235,7 +235,7 @@ impl Session {
                     self.vehicle.land_sent = false;
                 }
             }
-            Ingested::Other => {}
+            Ingested::Armed { .. } | Ingested::Other => {}
         }
         match msg {
             MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => {
@@ -283,14 +283,14 @@ impl Session {
 
     async fn request_streams(&mut self) {
         let Some(v) = self.vehicle.id else { return };
-        let imu = match self.cfg.input.imu_source {
-            ImuSource::HighresImu => HIGHRES_IMU_DATA::ID,
-            ImuSource::ScaledImu => SCALED_IMU_DATA::ID,
-            ImuSource::ScaledImu2 => SCALED_IMU2_DATA::ID,
-            ImuSource::ScaledImu3 => SCALED_IMU3_DATA::ID,
-            ImuSource::RawImu => RAW_IMU_DATA::ID,
-            ImuSource::Auto if v.px4 => HIGHRES_IMU_DATA::ID,
-            ImuSource::Auto => RAW_IMU_DATA::ID,
+        let imu = match self.cfg.input.imu_source.mavlink() {
+            Some(ImuSource::HighresImu) => HIGHRES_IMU_DATA::ID,
+            Some(ImuSource::ScaledImu) => SCALED_IMU_DATA::ID,
+            Some(ImuSource::ScaledImu2) => SCALED_IMU2_DATA::ID,
+            Some(ImuSource::ScaledImu3) => SCALED_IMU3_DATA::ID,
+            Some(_) => RAW_IMU_DATA::ID,
+            None if v.px4 => HIGHRES_IMU_DATA::ID,
+            None => RAW_IMU_DATA::ID,
         };
         let d = &self.cfg.daemon;
         let streams = [

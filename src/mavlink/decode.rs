@@ -10,12 +10,11 @@
 //! autopilot heartbeat); everything from other systems is counted and dropped.
 
 use super::dialect::{MavAutopilot, MavLandedState, MavMessage, MavModeFlag, MavType};
-pub use crate::config::{ImuSource, ReferenceSource};
+pub use crate::config::{ImuSource, ReferenceFamily, ReferenceSource};
 use crate::gate::ImuSample;
 use serde::Serialize;
 
-/// Standard gravity, m/s^2 (milli-g to SI).
-const G0: f64 = 9.80665;
+use crate::units::{G0, roll_pitch_of_quat, stick_of_pwm};
 
 /// Decoder settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -24,6 +23,8 @@ pub struct DecoderConfig {
     pub system_id: u8,
     /// IMU message.
     pub imu: ImuSource,
+    /// IMU instance of an onboard log.
+    pub imu_instance: u8,
     /// Reference message.
     pub reference: ReferenceSource,
     /// RC channel of the roll stick (1-based).
@@ -95,7 +96,7 @@ impl Decoder {
     pub fn new(cfg: DecoderConfig) -> Self {
         Self {
             system: (cfg.system_id != 0).then_some(cfg.system_id),
-            imu: (cfg.imu != ImuSource::Auto).then_some(cfg.imu),
+            imu: cfg.imu.mavlink(),
             cfg,
             autopilot_component: None,
             px4: false,
@@ -169,8 +170,8 @@ impl Decoder {
             }
             return Some(Event::Imu(sample));
         }
-        match (msg, self.cfg.reference) {
-            (MavMessage::RC_CHANNELS(rc), ReferenceSource::RcChannels) => {
+        match (msg, self.cfg.reference.family()) {
+            (MavMessage::RC_CHANNELS(rc), ReferenceFamily::RcPwm) => {
                 let ch = [
                     rc.chan1_raw,
                     rc.chan2_raw,
@@ -200,20 +201,15 @@ impl Decoder {
                     }
                 }
             }
-            (MavMessage::MANUAL_CONTROL(m), ReferenceSource::ManualControl) => {
-                Some(Event::Reference {
-                    roll: f64::from(m.y) / 1000.0,
-                    pitch: f64::from(m.x) / 1000.0,
-                })
+            (MavMessage::MANUAL_CONTROL(m), ReferenceFamily::Sticks) => Some(Event::Reference {
+                roll: f64::from(m.y) / 1000.0,
+                pitch: f64::from(m.x) / 1000.0,
+            }),
+            (MavMessage::ATTITUDE_TARGET(a), ReferenceFamily::Attitude) => {
+                let (roll, pitch) = roll_pitch_of_quat(a.q.map(f64::from));
+                Some(Event::Reference { roll, pitch })
             }
-            (MavMessage::ATTITUDE_TARGET(a), ReferenceSource::AttitudeTarget) => {
-                let [w, x, y, z] = a.q.map(f64::from);
-                Some(Event::Reference {
-                    roll: (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y)),
-                    pitch: (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin(),
-                })
-            }
-            (MavMessage::NAV_CONTROLLER_OUTPUT(n), ReferenceSource::NavControllerOutput) => {
+            (MavMessage::NAV_CONTROLLER_OUTPUT(n), ReferenceFamily::Navigation) => {
                 Some(Event::Reference {
                     roll: f64::from(n.nav_roll).to_radians(),
                     pitch: f64::from(n.nav_pitch).to_radians(),
@@ -230,8 +226,11 @@ impl Decoder {
 
     /// PWM to a stick in [-1, 1].
     fn stick(&self, pwm: u16) -> f64 {
-        let (lo, hi) = (f64::from(self.cfg.rc_min_us), f64::from(self.cfg.rc_max_us));
-        ((f64::from(pwm) - (lo + hi) / 2.0) / ((hi - lo) / 2.0)).clamp(-1.5, 1.5)
+        stick_of_pwm(
+            f64::from(pwm),
+            f64::from(self.cfg.rc_min_us),
+            f64::from(self.cfg.rc_max_us),
+        )
     }
 }
 

@@ -22,7 +22,7 @@ use std::io::{self, Write};
 /// 2026-01-01T00:00:00Z, the log's first timestamp, us.
 pub const LOG_EPOCH_US: u64 = 1_767_225_600_000_000;
 /// The autopilot's boot time at the first record, us.
-const BOOT_OFFSET_US: u64 = 10_000_000;
+pub const BOOT_OFFSET_US: u64 = 10_000_000;
 /// Standard gravity, m/s^2.
 const G0: f64 = 9.80665;
 /// Stick range: 500 us of PWM per 45 degrees.

@@ -16,8 +16,6 @@
 use super::dialect::MavMessage;
 use super::frame::{Catalogue, Invalid, Parse, parse};
 use ::mavlink::{MavHeader, MavlinkVersion};
-use serde::Serialize;
-use std::collections::BTreeMap;
 use std::io::{self, Read, Write};
 
 /// Bytes of the longest record: timestamp and a signed v2 frame.
@@ -49,24 +47,8 @@ pub struct Record {
     pub signed: bool,
 }
 
-/// What the reader saw.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct TlogStats {
-    /// Frames read (checked CRC, known id), v1 and v2, any system.
-    pub read: u64,
-    /// Stretches of bytes skipped to resynchronise.
-    pub corrupt: u64,
-    /// Bytes in those stretches.
-    pub corrupt_bytes: u64,
-    /// Frames skipped for an unknown message id.
-    pub unknown_id: u64,
-    /// Frames read whose payload did not decode into a typed message.
-    pub undecodable: u64,
-    /// Frames read per message name.
-    pub by_type: BTreeMap<String, u64>,
-    /// Bytes read from the source.
-    pub bytes: u64,
-}
+/// What the reader saw (the counters every log reader keeps).
+pub use crate::logs::RecordStats as TlogStats;
 
 /// A streaming tlog reader.
 pub struct TlogReader<R> {

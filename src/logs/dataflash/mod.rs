@@ -1,0 +1,75 @@
+//! ArduPilot DataFlash (`.bin`) logs: the reader ([`reader`], counting as
+//! pymavlink's DFReader counts), the format characters ([`format`]), the
+//! messages massest uses ([`messages`]) and a writer ([`writer`]).
+
+pub mod format;
+pub mod messages;
+pub mod reader;
+pub mod writer;
+
+pub use messages::DataFlashDecoder;
+pub use reader::{DataFlashReader, Item};
+
+use crate::logs::RecordStats;
+use crate::mavlink::decode::{DecodeCounters, DecoderConfig, Event};
+use std::io::{self, Read};
+
+/// First byte of every record.
+pub const HEAD1: u8 = 0xA3;
+/// Second byte of every record.
+pub const HEAD2: u8 = 0x95;
+/// The type of FMT records.
+pub const FMT_TYPE: u8 = 0x80;
+/// A FMT record's length.
+pub const FMT_LEN: usize = 89;
+
+/// What reading a DataFlash log saw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DataFlashRead {
+    /// Records.
+    pub stats: RecordStats,
+    /// What the message decoder dropped.
+    pub decode: DecodeCounters,
+    /// The first record's `TimeUS` and the largest, us since boot.
+    pub span_us: Option<(u64, u64)>,
+}
+
+/// Reads a DataFlash log and calls `on_event` with every event massest
+/// uses, in file order, with its record's `TimeUS` in us since the first
+/// record's.
+pub fn read_events<R: Read>(
+    r: R,
+    cfg: DecoderConfig,
+    mut on_event: impl FnMut(u64, Event),
+) -> io::Result<DataFlashRead> {
+    let mut reader = DataFlashReader::new(r);
+    let mut decoder = DataFlashDecoder::new(cfg);
+    let mut span: Option<(u64, u64)> = None;
+    let mut time_field: Vec<Option<Option<(usize, format::Column)>>> = vec![None; 256];
+    while let Some(item) = reader.next_item()? {
+        match item {
+            Item::Format(f) => {
+                decoder.defined(f);
+                time_field[usize::from(f.type_id)] = Some(f.field("TimeUS"));
+            }
+            Item::Record { fmt, payload } => {
+                let tf =
+                    time_field[usize::from(fmt.type_id)].get_or_insert_with(|| fmt.field("TimeUS"));
+                let Some(t_us) =
+                    tf.and_then(|(o, c)| payload.get(o..).and_then(|b| c.value_u64(b)))
+                else {
+                    continue;
+                };
+                let (first, _) = *span.insert(span.map_or((t_us, t_us), |(a, b)| (a, b.max(t_us))));
+                if let Some(ev) = decoder.decode(fmt, payload, t_us) {
+                    on_event(t_us.saturating_sub(first), ev);
+                }
+            }
+        }
+    }
+    Ok(DataFlashRead {
+        stats: reader.stats(),
+        decode: decoder.counters,
+        span_us: span,
+    })
+}

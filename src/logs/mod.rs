@@ -1,0 +1,116 @@
+//! The logs massest reads, recognised by their content: MAVLink telemetry
+//! logs (`.tlog`, [`crate::mavlink::tlog`]), PX4 ULog ([`ulog`]) and
+//! ArduPilot DataFlash ([`dataflash`]). Each reader counts what it saw in
+//! one [`RecordStats`], so a summary reads alike whatever the format.
+
+pub mod dataflash;
+pub mod simulated;
+pub mod ulog;
+pub mod window;
+
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// A log's format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LogFormat {
+    /// MAVLink telemetry log: timestamped frames.
+    Tlog,
+    /// PX4 ULog.
+    Ulog,
+    /// ArduPilot DataFlash (`.bin`).
+    #[serde(rename = "dataflash")]
+    DataFlash,
+}
+
+/// Bytes [`LogFormat::sniff`] looks at.
+pub const SNIFF_BYTES: usize = 16;
+
+impl LogFormat {
+    /// The name in a summary: "tlog", "ulog", "dataflash".
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Tlog => "tlog",
+            Self::Ulog => "ulog",
+            Self::DataFlash => "dataflash",
+        }
+    }
+
+    /// The format of a log from its first bytes (up to [`SNIFF_BYTES`]):
+    /// ULog by its magic, DataFlash by its first record being a FMT record
+    /// (0xA3 0x95 0x80), anything else is read as a tlog, whose reader says
+    /// "not a log" when no frame checks out.
+    pub fn sniff(prefix: &[u8]) -> Self {
+        if prefix.starts_with(&ulog::MAGIC) {
+            Self::Ulog
+        } else if prefix.starts_with(&[dataflash::HEAD1, dataflash::HEAD2, dataflash::FMT_TYPE]) {
+            Self::DataFlash
+        } else {
+            Self::Tlog
+        }
+    }
+}
+
+/// What a log reader saw, in any format.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct RecordStats {
+    /// Records read: checked MAVLink frames (v1 and v2, any system), ULog
+    /// data records, DataFlash records (FMT included, as pymavlink counts).
+    pub read: u64,
+    /// Stretches of bytes skipped to resynchronise (a cut-off tail is one).
+    pub corrupt: u64,
+    /// Bytes in those stretches.
+    pub corrupt_bytes: u64,
+    /// Records skipped whole for an unknown id (MAVLink message id, ULog
+    /// msg_id without a subscription, DataFlash type without a FMT).
+    pub unknown_id: u64,
+    /// Records read whose payload did not decode (MAVLink), or whose size
+    /// did not match their format (ULog, DataFlash).
+    pub undecodable: u64,
+    /// Records per type: MAVLink message name, ULog topic (`name`, or
+    /// `name[multi_id]` for multi_id > 0), DataFlash message name.
+    pub by_type: BTreeMap<String, u64>,
+    /// Dropouts the logger itself recorded (ULog), else 0.
+    pub dropouts: u64,
+    /// Bytes read from the source.
+    pub bytes: u64,
+}
+
+impl RecordStats {
+    /// Counts one record of `name`.
+    pub(crate) fn count(&mut self, name: &str) {
+        self.read += 1;
+        match self.by_type.get_mut(name) {
+            Some(n) => *n += 1,
+            None => {
+                self.by_type.insert(name.to_string(), 1);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn formats_are_told_apart_by_content() {
+        assert_eq!(
+            LogFormat::sniff(b"ULog\x01\x12\x35\x01rest"),
+            LogFormat::Ulog
+        );
+        assert_eq!(
+            LogFormat::sniff(&[0xA3, 0x95, 0x80, 0x80, 89]),
+            LogFormat::DataFlash
+        );
+        // a DataFlash record that is not FMT first, a tlog, nothing
+        assert_eq!(LogFormat::sniff(&[0xA3, 0x95, 0x81]), LogFormat::Tlog);
+        assert_eq!(
+            LogFormat::sniff(&[0, 5, 0x12, 0x34, 0, 0, 0, 0, 0xFD]),
+            LogFormat::Tlog
+        );
+        assert_eq!(LogFormat::sniff(b""), LogFormat::Tlog);
+        assert_eq!(LogFormat::sniff(b"ULog"), LogFormat::Tlog);
+    }
+}

@@ -1,0 +1,339 @@
+//! A streaming ULog reader that counts as pyulog counts.
+//!
+//! The file is a 16-byte header (magic, version, start time) and records
+//! of a 3-byte header (u16 size, u8 type) and a payload. Definitions (`F`
+//! formats, `I`/`M` info, `P`/`Q` parameters, `B` flag bits) come first;
+//! `A` subscribes a topic instance to a msg_id, `D` is a data record of a
+//! msg_id, `O` a dropout the logger noticed, `S` a sync marker.
+//!
+//! As pyulog: a data record counts for its topic when its size is the
+//! format's size without trailing padding; the log's last time is the
+//! largest data timestamp; a record that would cross an appended-data
+//! offset (from the flag bits) is dropped and reading goes on at the
+//! offset; a record cut off at the end ends the file. Where the bytes stop
+//! making sense (a header with type 0, size 0, or an unknown type over
+//! 10000 bytes), the
+//! reader moves one byte at a time until a record of a known type that
+//! checks out, or the sync marker, starts there: a corrupt stretch,
+//! counted. pyulog searches ahead for the sync marker only; on damaged
+//! files the two can differ, on intact ones they agree.
+
+use super::layout::{FieldDef, Layout, parse_format};
+use crate::logs::RecordStats;
+use crate::logs::window::Window;
+use std::collections::HashMap;
+use std::io::{self, Read};
+use std::sync::Arc;
+
+/// The first 7 bytes of a ULog file.
+pub const MAGIC: [u8; 7] = *b"ULog\x01\x12\x35";
+/// The payload of an `S` record.
+pub const SYNC: [u8; 8] = [0x2F, 0x73, 0x13, 0x20, 0x25, 0x0C, 0xBB, 0x12];
+/// Header bytes.
+const HEADER: usize = 16;
+/// Above this size a record of an unknown type is taken as corruption (pyulog's bound).
+const MAX_RECORD: usize = 10_000;
+
+/// One subscribed topic instance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Subscription {
+    /// Topic name.
+    pub name: String,
+    /// Instance.
+    pub multi_id: u8,
+    /// The name counts are kept under: `name`, or `name[multi_id]`.
+    pub key: String,
+    /// Its flattened format.
+    pub layout: Arc<Layout>,
+}
+
+/// What [`UlogReader::next_item`] hands over.
+#[derive(Debug)]
+pub enum Item<'a> {
+    /// A topic was subscribed to `msg_id` (a data record's key).
+    Subscribed {
+        /// The id.
+        msg_id: u16,
+        /// The topic.
+        sub: &'a Subscription,
+    },
+    /// One data record.
+    Data {
+        /// Its subscription.
+        msg_id: u16,
+        /// Its topic.
+        sub: &'a Subscription,
+        /// The payload after the msg_id, `sub.layout.size` bytes.
+        payload: &'a [u8],
+        /// Its timestamp, us since boot (0 when the format has none).
+        t_us: u64,
+    },
+    /// The logger lost data for this long.
+    Dropout {
+        /// ms.
+        ms: u16,
+    },
+}
+
+/// Kinds of record the reader knows; others are skipped whole.
+fn known_type(t: u8) -> bool {
+    matches!(
+        t,
+        b'B' | b'F' | b'I' | b'M' | b'P' | b'Q' | b'A' | b'R' | b'D' | b'L' | b'C' | b'O' | b'S'
+    )
+}
+
+/// Why a record header is refused (it starts or continues a corrupt
+/// stretch): as pyulog, type 0, size 0, or an unknown type over 10000
+/// bytes (known types may be larger: a hardfault log in an `M` record).
+fn corrupt_header(size: usize, ty: u8) -> bool {
+    ty == 0 || size == 0 || (size > MAX_RECORD && !known_type(ty))
+}
+
+/// A streaming ULog reader.
+pub struct UlogReader<R> {
+    win: Window<R>,
+    /// Start time from the header, us since boot.
+    pub start_us: u64,
+    /// Largest data timestamp so far (pyulog's last timestamp), us.
+    pub last_us: u64,
+    /// File version from the header.
+    pub version: u8,
+    formats: HashMap<String, Vec<FieldDef>>,
+    layouts: HashMap<String, Arc<Layout>>,
+    subs: HashMap<u16, Subscription>,
+    appended: Vec<u64>,
+    stats: RecordStats,
+    in_corrupt: bool,
+    /// `S` records seen.
+    pub syncs: u64,
+    /// Subscriptions whose format could not be flattened.
+    pub bad_formats: u64,
+}
+
+impl<R: Read> UlogReader<R> {
+    /// Reads the header. An error when the stream is not a ULog file.
+    pub fn new(inner: R) -> io::Result<Self> {
+        let mut win = Window::new(inner);
+        win.fill(HEADER)?;
+        let h = win.data();
+        if h.len() < HEADER || h[..7] != MAGIC {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                "not a ULog file (no ULog header)",
+            ));
+        }
+        let version = h[7];
+        let start_us = u64::from_le_bytes(h[8..16].try_into().expect("8 bytes"));
+        win.consume(HEADER);
+        Ok(Self {
+            win,
+            start_us,
+            last_us: start_us,
+            version,
+            formats: HashMap::new(),
+            layouts: HashMap::new(),
+            subs: HashMap::new(),
+            appended: Vec::new(),
+            stats: RecordStats::default(),
+            in_corrupt: false,
+            syncs: 0,
+            bad_formats: 0,
+        })
+    }
+
+    /// The counters so far.
+    pub fn stats(&self) -> RecordStats {
+        RecordStats {
+            bytes: self.win.bytes,
+            ..self.stats.clone()
+        }
+    }
+
+    fn skip_corrupt(&mut self, n: usize) {
+        if !self.in_corrupt {
+            self.stats.corrupt += 1;
+            self.in_corrupt = true;
+        }
+        self.stats.corrupt_bytes += n as u64;
+        self.win.consume(n);
+    }
+
+    /// In a corrupt stretch, whether a record that checks out starts here.
+    fn checks_out(&self, size: usize, ty: u8, payload: &[u8]) -> bool {
+        match ty {
+            b'D' if size >= 2 => {
+                let id = u16::from_le_bytes([payload[0], payload[1]]);
+                self.subs
+                    .get(&id)
+                    .is_some_and(|s| s.layout.size == size - 2)
+            }
+            b'D' => false,
+            b'S' => size == SYNC.len() && payload == SYNC,
+            b'O' => size == 2,
+            b'A' => size > 3,
+            _ => known_type(ty),
+        }
+    }
+
+    /// The next subscription, data record or dropout; None at the end.
+    pub fn next_item(&mut self) -> io::Result<Option<Item<'_>>> {
+        loop {
+            self.win.fill(3 + usize::from(u16::MAX))?;
+            let avail = self.win.data().len();
+            if avail == 0 {
+                return Ok(None);
+            }
+            if avail < 3 {
+                self.skip_corrupt(avail);
+                continue;
+            }
+            let d = self.win.data();
+            let size = usize::from(u16::from_le_bytes([d[0], d[1]]));
+            let ty = d[2];
+            // a record crossing the next appended-data offset is dropped
+            let end = self.win.offset + 3 + size as u64;
+            if let Some(&off) = self.appended.first() {
+                if end > off {
+                    self.appended.remove(0);
+                    let skip = off.saturating_sub(self.win.offset);
+                    if skip > 0 && skip <= avail as u64 {
+                        self.win.consume(skip as usize);
+                    } else if skip > 0 {
+                        // the offset lies beyond the buffer: skip up to it
+                        let mut left = skip;
+                        while left > 0 {
+                            self.win.fill(1)?;
+                            let n = (self.win.data().len() as u64).min(left);
+                            if n == 0 {
+                                break;
+                            }
+                            self.win.consume(n as usize);
+                            left -= n;
+                        }
+                    }
+                    continue;
+                }
+            }
+            if corrupt_header(size, ty) {
+                self.skip_corrupt(1);
+                continue;
+            }
+            if avail < 3 + size {
+                // a record cut off at the end of the file
+                self.skip_corrupt(avail);
+                continue;
+            }
+            if self.in_corrupt && !self.checks_out(size, ty, &d[3..3 + size]) {
+                self.skip_corrupt(1);
+                continue;
+            }
+            self.in_corrupt = false;
+            let payload_at = 3;
+            match ty {
+                b'F' => {
+                    let text = String::from_utf8_lossy(&d[payload_at..payload_at + size]);
+                    if let Ok((name, fields)) = parse_format(&text) {
+                        self.formats.insert(name, fields);
+                        self.layouts.clear();
+                    }
+                }
+                b'B' => {
+                    // flag bits: 8 compat, 8 incompat, 3 appended offsets
+                    let p = &d[payload_at..payload_at + size];
+                    if p.len() >= 40 {
+                        self.appended = (0..3)
+                            .map(|i| {
+                                u64::from_le_bytes(
+                                    p[16 + 8 * i..24 + 8 * i].try_into().expect("8 bytes"),
+                                )
+                            })
+                            .filter(|o| *o != 0)
+                            .collect();
+                        self.appended.sort_unstable();
+                    }
+                }
+                b'A' if size > 3 => {
+                    let p = &d[payload_at..payload_at + size];
+                    let multi_id = p[0];
+                    let msg_id = u16::from_le_bytes([p[1], p[2]]);
+                    let name = String::from_utf8_lossy(&p[3..])
+                        .trim_end_matches('\0')
+                        .to_string();
+                    self.win.consume(3 + size);
+                    match self.layout(&name) {
+                        Some(layout) => {
+                            let key = if multi_id > 0 {
+                                format!("{name}[{multi_id}]")
+                            } else {
+                                name.clone()
+                            };
+                            self.subs.insert(
+                                msg_id,
+                                Subscription {
+                                    name,
+                                    multi_id,
+                                    key,
+                                    layout,
+                                },
+                            );
+                            let sub = &self.subs[&msg_id];
+                            return Ok(Some(Item::Subscribed { msg_id, sub }));
+                        }
+                        None => {
+                            self.bad_formats += 1;
+                            self.subs.remove(&msg_id);
+                            continue;
+                        }
+                    }
+                }
+                b'D' if size >= 2 => {
+                    let msg_id = u16::from_le_bytes([d[3], d[4]]);
+                    self.win.consume(3 + size);
+                    let Some(sub) = self.subs.get(&msg_id) else {
+                        self.stats.unknown_id += 1;
+                        continue;
+                    };
+                    if sub.layout.size != size - 2 {
+                        self.stats.undecodable += 1;
+                        continue;
+                    }
+                    let payload = &self.win.prev(size)[2..];
+                    let t_us = sub
+                        .layout
+                        .timestamp
+                        .and_then(|t| t.get_u64(payload))
+                        .unwrap_or(0);
+                    self.last_us = self.last_us.max(t_us);
+                    self.stats.count(&sub.key);
+                    let sub = &self.subs[&msg_id];
+                    let payload = &self.win.prev(size)[2..];
+                    return Ok(Some(Item::Data {
+                        msg_id,
+                        sub,
+                        payload,
+                        t_us,
+                    }));
+                }
+                b'O' if size >= 2 => {
+                    let ms = u16::from_le_bytes([d[3], d[4]]);
+                    self.win.consume(3 + size);
+                    self.stats.dropouts += 1;
+                    return Ok(Some(Item::Dropout { ms }));
+                }
+                b'S' => self.syncs += 1,
+                _ => {}
+            }
+            self.win.consume(3 + size);
+        }
+    }
+
+    fn layout(&mut self, name: &str) -> Option<Arc<Layout>> {
+        if let Some(l) = self.layouts.get(name) {
+            return Some(l.clone());
+        }
+        let l = Arc::new(Layout::flatten(name, &self.formats).ok()?);
+        self.layouts.insert(name.to_string(), l.clone());
+        Some(l)
+    }
+}

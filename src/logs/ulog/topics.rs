@@ -1,0 +1,272 @@
+//! PX4 topics to the events the gate takes, in SI units on FRD body axes
+//! (PX4 logs both in that frame, so no axis changes):
+//!
+//! | topic | fields | event |
+//! | --- | --- | --- |
+//! | sensor_combined | `gyro_rad[0..3]` rad/s, `accelerometer_m_s2[0..3]` m/s^2, `timestamp` us; `accelerometer_clipping` (where logged) | IMU sample |
+//! | vehicle_imu | `delta_angle[i]` rad / `delta_angle_dt` us, `delta_velocity[i]` m/s / `delta_velocity_dt` us, `timestamp_sample` | IMU sample |
+//! | sensor_gyro, sensor_accel | `x`, `y`, `z` (rad/s, m/s^2), `timestamp_sample`: each gyro record with the latest accel | IMU sample |
+//! | vehicle_status | `arming_state` (2 = armed) | armed |
+//! | vehicle_land_detected | `landed` | landed |
+//! | input_rc | `values[ch-1]` PWM us | reference (RC family) |
+//! | manual_control_setpoint | `roll`, `pitch` (v1.14 on) or `y`, `x` (before), -1..1 | reference (sticks) |
+//! | vehicle_attitude_setpoint | `q_d[0..4]`, else `roll_body`, `pitch_body` rad | reference (attitude) |
+//! | vehicle_rates_setpoint | `roll`, `pitch` rad/s | reference (rates) |
+
+use super::layout::{FieldRef, Layout};
+use super::reader::Subscription;
+use crate::config::{ImuSource, ReferenceFamily};
+use crate::gate::ImuSample;
+use crate::mavlink::decode::{DecodeCounters, DecoderConfig, Event};
+use crate::units::{roll_pitch_of_quat, stick_of_pwm};
+use std::collections::HashMap;
+
+/// The IMU topics, most preferred first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum ImuTopic {
+    SensorCombined,
+    VehicleImu,
+    SensorGyro,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Role {
+    Combined {
+        gyro: [FieldRef; 3],
+        accel: [FieldRef; 3],
+        clipping: Option<FieldRef>,
+    },
+    VehicleImu {
+        angle: [FieldRef; 3],
+        velocity: [FieldRef; 3],
+        angle_dt: FieldRef,
+        velocity_dt: FieldRef,
+        sample_t: Option<FieldRef>,
+    },
+    Gyro {
+        xyz: [FieldRef; 3],
+        sample_t: Option<FieldRef>,
+    },
+    Accel {
+        xyz: [FieldRef; 3],
+    },
+    Armed(FieldRef),
+    Landed(FieldRef),
+    RcPwm([FieldRef; 2]),
+    Pair([FieldRef; 2]),
+    Quaternion([FieldRef; 4]),
+}
+
+fn three(l: &Layout, base: &str) -> Option<[FieldRef; 3]> {
+    Some([
+        l.field(&format!("{base}[0]"))?,
+        l.field(&format!("{base}[1]"))?,
+        l.field(&format!("{base}[2]"))?,
+    ])
+}
+
+fn xyz(l: &Layout) -> Option<[FieldRef; 3]> {
+    Some([l.field("x")?, l.field("y")?, l.field("z")?])
+}
+
+fn pair(l: &Layout, a: &str, b: &str) -> Option<[FieldRef; 2]> {
+    Some([l.field(a)?, l.field(b)?])
+}
+
+/// ULog data records to events.
+#[derive(Debug, Clone)]
+pub struct UlogDecoder {
+    cfg: DecoderConfig,
+    roles: HashMap<u16, Role>,
+    /// The IMU topic in use: the most preferred one subscribed so far.
+    imu: Option<ImuTopic>,
+    accel: Option<[f64; 3]>,
+    /// What was dropped.
+    pub counters: DecodeCounters,
+}
+
+impl UlogDecoder {
+    /// A decoder.
+    pub fn new(cfg: DecoderConfig) -> Self {
+        Self {
+            cfg,
+            roles: HashMap::new(),
+            imu: None,
+            accel: None,
+            counters: DecodeCounters::default(),
+        }
+    }
+
+    fn wanted_imu(&self, t: ImuTopic) -> bool {
+        // "auto" and the names of other formats' messages take the preferred one
+        match self.cfg.imu {
+            ImuSource::SensorCombined => t == ImuTopic::SensorCombined,
+            ImuSource::VehicleImu => t == ImuTopic::VehicleImu,
+            ImuSource::SensorGyro => t == ImuTopic::SensorGyro,
+            _ => true,
+        }
+    }
+
+    /// Learns what a newly subscribed msg_id carries.
+    pub fn subscribed(&mut self, msg_id: u16, sub: &Subscription) {
+        let l = &*sub.layout;
+        let instance = sub.multi_id == self.cfg.imu_instance;
+        let first = sub.multi_id == 0;
+        let ch = |c: u8| format!("values[{}]", c.saturating_sub(1));
+        let role = match sub.name.as_str() {
+            "sensor_combined" if first => (|| {
+                Some(Role::Combined {
+                    gyro: three(l, "gyro_rad")?,
+                    accel: three(l, "accelerometer_m_s2")?,
+                    clipping: l.field("accelerometer_clipping"),
+                })
+            })(),
+            "vehicle_imu" if instance => (|| {
+                Some(Role::VehicleImu {
+                    angle: three(l, "delta_angle")?,
+                    velocity: three(l, "delta_velocity")?,
+                    angle_dt: l.field("delta_angle_dt")?,
+                    velocity_dt: l.field("delta_velocity_dt")?,
+                    sample_t: l.field("timestamp_sample"),
+                })
+            })(),
+            "sensor_gyro" if instance => xyz(l).map(|xyz| Role::Gyro {
+                xyz,
+                sample_t: l.field("timestamp_sample"),
+            }),
+            "sensor_accel" if instance => xyz(l).map(|xyz| Role::Accel { xyz }),
+            "vehicle_status" if first => l.field("arming_state").map(Role::Armed),
+            "vehicle_land_detected" if first => l.field("landed").map(Role::Landed),
+            "input_rc" if first && self.cfg.reference.family() == ReferenceFamily::RcPwm => pair(
+                l,
+                &ch(self.cfg.rc_roll_channel),
+                &ch(self.cfg.rc_pitch_channel),
+            )
+            .map(Role::RcPwm),
+            "manual_control_setpoint"
+                if first && self.cfg.reference.family() == ReferenceFamily::Sticks =>
+            {
+                pair(l, "roll", "pitch")
+                    .or_else(|| pair(l, "y", "x"))
+                    .map(Role::Pair)
+            }
+            "vehicle_attitude_setpoint"
+                if first && self.cfg.reference.family() == ReferenceFamily::Attitude =>
+            {
+                match (
+                    l.field("q_d[0]"),
+                    l.field("q_d[1]"),
+                    l.field("q_d[2]"),
+                    l.field("q_d[3]"),
+                ) {
+                    (Some(w), Some(x), Some(y), Some(z)) => Some(Role::Quaternion([w, x, y, z])),
+                    _ => pair(l, "roll_body", "pitch_body").map(Role::Pair),
+                }
+            }
+            "vehicle_rates_setpoint"
+                if first && self.cfg.reference.family() == ReferenceFamily::Rates =>
+            {
+                pair(l, "roll", "pitch").map(Role::Pair)
+            }
+            _ => None,
+        };
+        let topic = match &role {
+            Some(Role::Combined { .. }) => Some(ImuTopic::SensorCombined),
+            Some(Role::VehicleImu { .. }) => Some(ImuTopic::VehicleImu),
+            Some(Role::Gyro { .. }) => Some(ImuTopic::SensorGyro),
+            _ => None,
+        };
+        if let Some(t) = topic.filter(|t| self.wanted_imu(*t)) {
+            self.imu = Some(self.imu.map_or(t, |cur| cur.min(t)));
+        }
+        match role {
+            Some(r) => self.roles.insert(msg_id, r),
+            None => self.roles.remove(&msg_id),
+        };
+    }
+
+    fn use_imu(&mut self, t: ImuTopic) -> bool {
+        let ok = self.imu == Some(t);
+        if !ok {
+            self.counters.other_imu_source += 1;
+        }
+        ok
+    }
+
+    /// The event of one data record, if it is one massest uses.
+    pub fn decode(&mut self, msg_id: u16, p: &[u8], t_us: u64) -> Option<Event> {
+        let role = self.roles.get(&msg_id)?.clone();
+        let g = |f: &FieldRef| f.get(p).unwrap_or(f64::NAN);
+        match role {
+            Role::Combined {
+                gyro,
+                accel,
+                clipping,
+            } => self.use_imu(ImuTopic::SensorCombined).then(|| {
+                Event::Imu(ImuSample {
+                    t_us,
+                    gyro: gyro.map(|f| g(&f)),
+                    accel: accel.map(|f| g(&f)),
+                    saturated: clipping.is_some_and(|c| g(&c) != 0.0),
+                })
+            }),
+            Role::VehicleImu {
+                angle,
+                velocity,
+                angle_dt,
+                velocity_dt,
+                sample_t,
+            } => {
+                if !self.use_imu(ImuTopic::VehicleImu) {
+                    return None;
+                }
+                let (da, dv) = (g(&angle_dt) * 1e-6, g(&velocity_dt) * 1e-6);
+                Some(Event::Imu(ImuSample {
+                    t_us: sample_t.and_then(|f| f.get_u64(p)).unwrap_or(t_us),
+                    gyro: angle.map(|f| g(&f) / da),
+                    accel: velocity.map(|f| g(&f) / dv),
+                    saturated: false,
+                }))
+            }
+            Role::Accel { xyz } => {
+                self.accel = Some(xyz.map(|f| g(&f)));
+                None
+            }
+            Role::Gyro { xyz, sample_t } => {
+                if !self.use_imu(ImuTopic::SensorGyro) {
+                    return None;
+                }
+                // a gyro record before any accel record has no pair yet
+                let accel = self.accel?;
+                Some(Event::Imu(ImuSample {
+                    t_us: sample_t.and_then(|f| f.get_u64(p)).unwrap_or(t_us),
+                    gyro: xyz.map(|f| g(&f)),
+                    accel,
+                    saturated: false,
+                }))
+            }
+            Role::Armed(f) => Some(Event::Armed(g(&f) == 2.0)),
+            Role::Landed(f) => Some(Event::Landed(g(&f) != 0.0)),
+            Role::RcPwm([r, q]) => {
+                let (lo, hi) = (f64::from(self.cfg.rc_min_us), f64::from(self.cfg.rc_max_us));
+                let (r, q) = (g(&r), g(&q));
+                if r == 0.0 || q == 0.0 || !r.is_finite() || !q.is_finite() {
+                    self.counters.bad_reference += 1;
+                    return None;
+                }
+                Some(Event::Reference {
+                    roll: stick_of_pwm(r, lo, hi),
+                    pitch: stick_of_pwm(q, lo, hi),
+                })
+            }
+            Role::Pair([r, q]) => Some(Event::Reference {
+                roll: g(&r),
+                pitch: g(&q),
+            }),
+            Role::Quaternion(q) => {
+                let (roll, pitch) = roll_pitch_of_quat(q.map(|f| g(&f)));
+                Some(Event::Reference { roll, pitch })
+            }
+        }
+    }
+}

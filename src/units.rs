@@ -1,0 +1,51 @@
+//! The unit and frame conversions every log format shares, each once:
+//! milli-g to m/s^2, RC PWM to a stick, a set-point quaternion to roll and
+//! pitch. All formats massest reads log body rates and specific force on
+//! FRD body axes (x forward, y right, z down; at rest the accelerometer
+//! reads -g on z), so no axis is swapped anywhere.
+
+/// Standard gravity, m/s^2.
+pub const G0: f64 = 9.80665;
+
+/// An RC channel's PWM (us) to a stick in [-1.5, 1.5]: -1 at `lo`, +1 at `hi`.
+pub fn stick_of_pwm(pwm: f64, lo: f64, hi: f64) -> f64 {
+    ((pwm - (lo + hi) / 2.0) / ((hi - lo) / 2.0)).clamp(-1.5, 1.5)
+}
+
+/// Roll and pitch (rad, ZYX Euler angles) of a unit quaternion `[w, x, y, z]`.
+pub fn roll_pitch_of_quat([w, x, y, z]: [f64; 4]) -> (f64, f64) {
+    (
+        (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y)),
+        (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn pwm_maps_to_sticks_at_both_ends_and_centre() {
+        assert_eq!(stick_of_pwm(1000.0, 1000.0, 2000.0), -1.0);
+        assert_eq!(stick_of_pwm(1500.0, 1000.0, 2000.0), 0.0);
+        assert_eq!(stick_of_pwm(2000.0, 1000.0, 2000.0), 1.0);
+        assert_eq!(stick_of_pwm(3000.0, 1000.0, 2000.0), 1.5);
+    }
+
+    #[test]
+    fn quaternion_of_a_roll_then_pitch_gives_them_back() {
+        let (r, p) = (0.3f64, -0.2f64);
+        // q = q_pitch * q_roll (ZYX with zero yaw)
+        let (cr, sr, cp, sp) = (
+            (r / 2.0).cos(),
+            (r / 2.0).sin(),
+            (p / 2.0).cos(),
+            (p / 2.0).sin(),
+        );
+        let q = [cr * cp, sr * cp, cr * sp, -sr * sp];
+        let (rr, pp) = roll_pitch_of_quat(q);
+        assert_relative_eq!(rr, r, epsilon = 1e-12);
+        assert_relative_eq!(pp, p, epsilon = 1e-12);
+    }
+}
