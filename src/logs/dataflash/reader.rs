@@ -116,24 +116,26 @@ impl<R: Read> DataFlashReader<R> {
                 let p = &d[3..fmt.length];
                 let (type_id, length) = (p[0], usize::from(p[1]));
                 let (name, chars, labels) = (text(&p[2..6]), text(&p[6..22]), text(&p[22..86]));
-                match Format::new(type_id, &name, length, &chars, &labels) {
-                    Some(new) if type_id != FMT_TYPE || new.consistent => {
-                        self.win.consume(fmt.length);
-                        self.stats.count("FMT");
-                        self.formats[usize::from(type_id)] = Some(Arc::new(new));
-                        let f = self.formats[usize::from(type_id)]
-                            .as_deref()
-                            .expect("just set");
-                        return Ok(Some(Item::Format(f)));
-                    }
-                    _ => {
-                        // refused as pymavlink refuses it: scanning goes on after the header
-                        self.bad_formats += 1;
-                        self.stats.undecodable += 1;
-                        self.win.consume(3);
-                        continue;
-                    }
+                let new = Format::new(type_id, &name, length, &chars, &labels);
+                if new.is_none() {
+                    // refused as pymavlink refuses it: scanning goes on after the header
+                    self.bad_formats += 1;
+                    self.stats.undecodable += 1;
+                    self.skip_corrupt(3);
+                    continue;
                 }
+                self.win.consume(fmt.length);
+                self.stats.count("FMT");
+                // FMT itself is built in: a FMT of FMT (every log's first) redefines nothing
+                let id = match new {
+                    Some(new) if type_id != FMT_TYPE => {
+                        self.formats[usize::from(type_id)] = Some(Arc::new(new));
+                        type_id
+                    }
+                    _ => FMT_TYPE,
+                };
+                let f = self.formats[usize::from(id)].as_deref().expect("just set");
+                return Ok(Some(Item::Format(f)));
             }
             self.win.consume(fmt.length);
             self.stats.count(&fmt.name);

@@ -101,7 +101,10 @@ pub struct UlogReader<R> {
     pub version: u8,
     formats: HashMap<String, Vec<FieldDef>>,
     layouts: HashMap<String, Arc<Layout>>,
-    subs: HashMap<u16, Subscription>,
+    /// By msg_id, each with the records counted for it.
+    subs: Vec<Option<(Subscription, u64)>>,
+    /// Counts of msg_ids subscribed again (the old topic keeps its records).
+    retired: Vec<(String, u64)>,
     appended: Vec<u64>,
     stats: RecordStats,
     in_corrupt: bool,
@@ -133,7 +136,8 @@ impl<R: Read> UlogReader<R> {
             version,
             formats: HashMap::new(),
             layouts: HashMap::new(),
-            subs: HashMap::new(),
+            subs: Vec::new(),
+            retired: Vec::new(),
             appended: Vec::new(),
             stats: RecordStats::default(),
             in_corrupt: false,
@@ -144,10 +148,37 @@ impl<R: Read> UlogReader<R> {
 
     /// The counters so far.
     pub fn stats(&self) -> RecordStats {
-        RecordStats {
+        let mut st = RecordStats {
             bytes: self.win.bytes,
             ..self.stats.clone()
+        };
+        let live = self
+            .subs
+            .iter()
+            .flatten()
+            .map(|(s, n)| (s.key.as_str(), *n));
+        let old = self.retired.iter().map(|(k, n)| (k.as_str(), *n));
+        for (key, n) in live.chain(old).filter(|(_, n)| *n > 0) {
+            *st.by_type.entry(key.to_string()).or_default() += n;
+            st.read += n;
         }
+        st
+    }
+
+    fn sub(&self, msg_id: u16) -> Option<&Subscription> {
+        self.subs.get(usize::from(msg_id))?.as_ref().map(|(s, _)| s)
+    }
+
+    /// Subscribes `msg_id` (None: unsubscribes), keeping its old count.
+    fn set_sub(&mut self, msg_id: u16, sub: Option<Subscription>) {
+        let i = usize::from(msg_id);
+        if self.subs.len() <= i {
+            self.subs.resize(i + 1, None);
+        }
+        if let Some((old, n)) = self.subs[i].take() {
+            self.retired.push((old.key, n));
+        }
+        self.subs[i] = sub.map(|s| (s, 0));
     }
 
     fn skip_corrupt(&mut self, n: usize) {
@@ -164,9 +195,7 @@ impl<R: Read> UlogReader<R> {
         match ty {
             b'D' if size >= 2 => {
                 let id = u16::from_le_bytes([payload[0], payload[1]]);
-                self.subs
-                    .get(&id)
-                    .is_some_and(|s| s.layout.size == size - 2)
+                self.sub(id).is_some_and(|s| s.layout.size == size - 2)
             }
             b'D' => false,
             b'S' => size == SYNC.len() && payload == SYNC,
@@ -268,21 +297,21 @@ impl<R: Read> UlogReader<R> {
                             } else {
                                 name.clone()
                             };
-                            self.subs.insert(
+                            self.set_sub(
                                 msg_id,
-                                Subscription {
+                                Some(Subscription {
                                     name,
                                     multi_id,
                                     key,
                                     layout,
-                                },
+                                }),
                             );
-                            let sub = &self.subs[&msg_id];
+                            let sub = self.sub(msg_id).expect("just set");
                             return Ok(Some(Item::Subscribed { msg_id, sub }));
                         }
                         None => {
                             self.bad_formats += 1;
-                            self.subs.remove(&msg_id);
+                            self.set_sub(msg_id, None);
                             continue;
                         }
                     }
@@ -290,7 +319,7 @@ impl<R: Read> UlogReader<R> {
                 b'D' if size >= 2 => {
                     let msg_id = u16::from_le_bytes([d[3], d[4]]);
                     self.win.consume(3 + size);
-                    let Some(sub) = self.subs.get(&msg_id) else {
+                    let Some(sub) = self.sub(msg_id) else {
                         self.stats.unknown_id += 1;
                         continue;
                     };
@@ -305,8 +334,10 @@ impl<R: Read> UlogReader<R> {
                         .and_then(|t| t.get_u64(payload))
                         .unwrap_or(0);
                     self.last_us = self.last_us.max(t_us);
-                    self.stats.count(&sub.key);
-                    let sub = &self.subs[&msg_id];
+                    if let Some((_, n)) = &mut self.subs[usize::from(msg_id)] {
+                        *n += 1;
+                    }
+                    let sub = self.sub(msg_id).expect("looked up above");
                     let payload = &self.win.prev(size)[2..];
                     return Ok(Some(Item::Data {
                         msg_id,
