@@ -147,3 +147,73 @@ fn run_ends_cleanly_on_sigterm() {
     assert!(t.elapsed().as_secs_f64() < 1.0, "took {:?}", t.elapsed());
     std::fs::remove_file(&status).ok();
 }
+
+/// GIVEN a PX4 flight and an ArduPilot flight of different masses WHEN
+/// they calibrate together and a batch of all three formats replays THEN
+/// each file is recognised by content (whatever its name) and named.
+#[test]
+fn onboard_logs_calibrate_and_replay_in_a_mixed_batch() {
+    let d = std::env::temp_dir().join(format!("massest-onboard-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let p = |n: &str| d.join(n).display().to_string();
+    for (mass, seed, out, fmt) in [
+        ("0.455", "1", "a.ulg", "ulog"),
+        ("0.582", "2", "b.bin", "dataflash"),
+        ("0.51", "3", "c.tlog", "tlog"),
+        ("0.51", "4", "misnamed.tlog", "ulog"),
+    ] {
+        let o = massest(&[
+            "simulate",
+            "--mass",
+            mass,
+            "--seed",
+            seed,
+            "--axes",
+            "both",
+            "--duration",
+            "40",
+            "--out",
+            &p(out),
+            "--format",
+            fmt,
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let cal = p("cal.json");
+    let a = format!("{}:0.455", p("a.ulg"));
+    let b = format!("{}:0.582", p("b.bin"));
+    let o = massest(&["calibrate", "--flight", &a, "--flight", &b, "--out", &cal]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = p("s.json");
+    let o = massest(&[
+        "replay",
+        &p("c.tlog"),
+        &p("misnamed.tlog"),
+        &p("b.bin"),
+        "--calibration",
+        &cal,
+        "--summary-json",
+        &summary,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let formats: Vec<&str> = (0..3).map(|i| v[i]["format"].as_str().unwrap()).collect();
+    assert_eq!(formats, ["tlog", "ulog", "dataflash"]);
+    for (i, mass) in [(0, 0.51), (1, 0.51), (2, 0.582)] {
+        assert_eq!(v[i]["status"], "ok", "{}", v[i]["note"]);
+        let (m, sd) = (
+            v[i]["mass_kg"].as_f64().unwrap(),
+            v[i]["mass_sd_kg"].as_f64().unwrap(),
+        );
+        assert!((m - mass).abs() < 4.0 * sd, "{i}: {m} +- {sd} vs {mass}");
+    }
+    assert!(
+        v[1]["messages"]["by_type"]["sensor_combined"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+    assert_eq!(v[1]["messages"]["dropouts"], 0);
+    std::fs::remove_dir_all(&d).ok();
+}

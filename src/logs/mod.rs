@@ -90,6 +90,32 @@ impl RecordStats {
     }
 }
 
+/// Where a reader is in its bytes: in step with the records, or in a
+/// corrupt stretch (bytes skipped since the last good record, counted as
+/// one stretch however long).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct Resync {
+    /// Inside a corrupt stretch.
+    pub in_corrupt: bool,
+}
+
+impl Resync {
+    /// Skips `n` bytes of `win` as corrupt.
+    pub(crate) fn skip<R: std::io::Read>(
+        &mut self,
+        win: &mut window::Window<R>,
+        stats: &mut RecordStats,
+        n: usize,
+    ) {
+        if !self.in_corrupt {
+            stats.corrupt += 1;
+            self.in_corrupt = true;
+        }
+        stats.corrupt_bytes += n as u64;
+        win.consume(n);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,7 +12,7 @@
 
 use crate::logs::dataflash::writer::DataFlashWriter;
 use crate::logs::ulog::writer::{Fields, UlogWriter};
-use crate::mavlink::dialect::MavMessage;
+use crate::mavlink::dialect::{MavMessage, RAW_IMU_DATA, RC_CHANNELS_DATA};
 use crate::mavlink::flight_log::{BOOT_OFFSET_US, LogOptions, flight_messages};
 use crate::sim::{Flight, Scenario};
 use crate::units::G0;
@@ -31,6 +31,33 @@ const ULOG_FORMATS: [&str; 6] = [
     "manual_control_setpoint:uint64_t timestamp;uint64_t timestamp_sample;float roll;float pitch;float yaw;float throttle;float flaps;float aux1;float aux2;float aux3;float aux4;float aux5;float aux6;bool valid;uint8_t data_source;bool sticks_moving;uint8_t[5] _padding0;",
     "vehicle_attitude_setpoint:uint64_t timestamp;float yaw_sp_move_rate;float[4] q_d;float[3] thrust_body;bool reset_integral;bool fw_control_yaw_wheel;uint8_t[6] _padding0;",
 ];
+
+/// RAW_IMU's milli-rad/s and milli-g as rad/s and m/s^2, the values the
+/// tlog's reader makes of them: the same samples in every format.
+fn imu_si(r: &RAW_IMU_DATA) -> ([f32; 3], [f32; 3]) {
+    let g = |v: i16| (f64::from(v) / 1000.0) as f32;
+    let a = |v: i16| (f64::from(v) * G0 / 1000.0) as f32;
+    (
+        [g(r.xgyro), g(r.ygyro), g(r.zgyro)],
+        [a(r.xacc), a(r.yacc), a(r.zacc)],
+    )
+}
+
+/// The RC channels 1 to 8, then zeros up to `n`.
+fn channels(c: &RC_CHANNELS_DATA, n: usize) -> Vec<u16> {
+    let mut ch = vec![
+        c.chan1_raw,
+        c.chan2_raw,
+        c.chan3_raw,
+        c.chan4_raw,
+        c.chan5_raw,
+        c.chan6_raw,
+        c.chan7_raw,
+        c.chan8_raw,
+    ];
+    ch.resize(n, 0);
+    ch
+}
 
 fn stick(pwm: u16) -> f64 {
     (f64::from(pwm) - 1500.0) / 500.0
@@ -92,33 +119,22 @@ pub fn write_ulog<W: Write>(
                 log.data(land, &p.0)?;
             }
             MavMessage::RAW_IMU(r) => {
-                let g = |v: i16| (f64::from(v) / 1000.0) as f32;
-                let a = |v: i16| (f64::from(v) * G0 / 1000.0) as f32;
+                let (g, a) = imu_si(&r);
                 let p = Fields::new()
                     .u64(r.time_usec)
-                    .f32(g(r.xgyro))
-                    .f32(g(r.ygyro))
-                    .f32(g(r.zgyro))
+                    .f32(g[0])
+                    .f32(g[1])
+                    .f32(g[2])
                     .u32(5000)
                     .i32(0)
-                    .f32(a(r.xacc))
-                    .f32(a(r.yacc))
-                    .f32(a(r.zacc))
+                    .f32(a[0])
+                    .f32(a[1])
+                    .f32(a[2])
                     .u32(5000)
                     .zeros(4);
                 log.data(imu, &p.0)?;
             }
             MavMessage::RC_CHANNELS(c) => {
-                let ch = [
-                    c.chan1_raw,
-                    c.chan2_raw,
-                    c.chan3_raw,
-                    c.chan4_raw,
-                    c.chan5_raw,
-                    c.chan6_raw,
-                    c.chan7_raw,
-                    c.chan8_raw,
-                ];
                 let mut p = Fields::new()
                     .u64(boot)
                     .u64(boot)
@@ -126,8 +142,8 @@ pub fn write_ulog<W: Write>(
                     .u16(0)
                     .u16(0)
                     .u16(0);
-                for k in 0..18 {
-                    p = p.u16(ch.get(k).copied().unwrap_or(0));
+                for v in channels(&c, 18) {
+                    p = p.u16(v);
                 }
                 let p = p.u8(8).u8(0).u8(0).u8(1);
                 log.data(rc, &p.0)?;
@@ -252,17 +268,16 @@ pub fn write_dataflash<W: Write>(
                 }
             }
             MavMessage::RAW_IMU(r) => {
-                let g = |v: i16| (f64::from(v) / 1000.0) as f32;
-                let a = |v: i16| (f64::from(v) * G0 / 1000.0) as f32;
+                let (g, a) = imu_si(&r);
                 let p = Fields::new()
                     .u64(r.time_usec)
                     .u8(0)
-                    .f32(g(r.xgyro))
-                    .f32(g(r.ygyro))
-                    .f32(g(r.zgyro))
-                    .f32(a(r.xacc))
-                    .f32(a(r.yacc))
-                    .f32(a(r.zacc))
+                    .f32(g[0])
+                    .f32(g[1])
+                    .f32(g[2])
+                    .f32(a[0])
+                    .f32(a[1])
+                    .f32(a[2])
                     .u32(0)
                     .u32(0)
                     .f32(25.0)
@@ -274,19 +289,9 @@ pub fn write_dataflash<W: Write>(
             }
             MavMessage::ATTITUDE(a) => attitude = (a.roll.to_degrees(), a.pitch.to_degrees()),
             MavMessage::RC_CHANNELS(c) => {
-                let ch = [
-                    c.chan1_raw,
-                    c.chan2_raw,
-                    c.chan3_raw,
-                    c.chan4_raw,
-                    c.chan5_raw,
-                    c.chan6_raw,
-                    c.chan7_raw,
-                    c.chan8_raw,
-                ];
                 let mut p = Fields::new().u64(boot);
-                for k in 0..14 {
-                    p = p.u16(ch.get(k).copied().unwrap_or(0));
+                for v in channels(&c, 14) {
+                    p = p.u16(v);
                 }
                 log.write(RCIN, &p.0)?;
                 let (roll, pitch) = (stick(c.chan1_raw), stick(c.chan2_raw));

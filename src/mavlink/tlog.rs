@@ -15,12 +15,13 @@
 
 use super::dialect::MavMessage;
 use super::frame::{Catalogue, Invalid, Parse, parse};
+use crate::logs::Resync;
+use crate::logs::window::Window;
 use ::mavlink::{MavHeader, MavlinkVersion};
 use std::io::{self, Read, Write};
 
 /// Bytes of the longest record: timestamp and a signed v2 frame.
 const MAX_RECORD: usize = 8 + 10 + 255 + 2 + 13;
-const CHUNK: usize = 64 * 1024;
 /// A resynchronised record must be within this of the last good timestamp.
 const RESYNC_WINDOW_US: u64 = 7 * 24 * 3600 * 1_000_000;
 
@@ -52,70 +53,35 @@ pub use crate::logs::RecordStats as TlogStats;
 
 /// A streaming tlog reader.
 pub struct TlogReader<R> {
-    inner: R,
-    buf: Vec<u8>,
-    start: usize,
-    eof: bool,
+    win: Window<R>,
     cat: Catalogue,
     stats: TlogStats,
     last_t_us: Option<u64>,
-    in_corrupt: bool,
+    sync: Resync,
 }
 
 impl<R: Read> TlogReader<R> {
     /// A reader over `inner`.
     pub fn new(inner: R) -> Self {
         Self {
-            inner,
-            buf: Vec::with_capacity(2 * CHUNK),
-            start: 0,
-            eof: false,
+            win: Window::new(inner),
             cat: Catalogue::default(),
             stats: TlogStats::default(),
             last_t_us: None,
-            in_corrupt: false,
+            sync: Resync::default(),
         }
     }
 
     /// The counters so far.
-    pub fn stats(&self) -> &TlogStats {
-        &self.stats
-    }
-
-    fn fill(&mut self, need: usize) -> io::Result<()> {
-        if self.start > CHUNK {
-            self.buf.drain(..self.start);
-            self.start = 0;
+    pub fn stats(&self) -> TlogStats {
+        TlogStats {
+            bytes: self.win.bytes,
+            ..self.stats.clone()
         }
-        while self.buf.len() - self.start < need && !self.eof {
-            let old = self.buf.len();
-            self.buf.resize(old + CHUNK, 0);
-            match self.inner.read(&mut self.buf[old..]) {
-                Ok(0) => {
-                    self.buf.truncate(old);
-                    self.eof = true;
-                }
-                Ok(n) => {
-                    self.buf.truncate(old + n);
-                    self.stats.bytes += n as u64;
-                }
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => self.buf.truncate(old),
-                Err(e) => {
-                    self.buf.truncate(old);
-                    return Err(e);
-                }
-            }
-        }
-        Ok(())
     }
 
     fn skip_corrupt(&mut self, n: usize) {
-        if !self.in_corrupt {
-            self.stats.corrupt += 1;
-            self.in_corrupt = true;
-        }
-        self.stats.corrupt_bytes += n as u64;
-        self.start += n;
+        self.sync.skip(&mut self.win, &mut self.stats, n);
     }
 
     fn plausible(&self, t_us: u64) -> bool {
@@ -125,8 +91,8 @@ impl<R: Read> TlogReader<R> {
 
     /// Whether a checked record starts at `at` (relative to `start`), or the data ends there.
     fn record_or_end_at(&mut self, at: usize) -> bool {
-        let avail = &self.buf[self.start..];
-        if at == avail.len() && self.eof {
+        let avail = self.win.data();
+        if at == avail.len() && self.win.at_eof() {
             return true;
         }
         if avail.len() < at + 9 {
@@ -140,8 +106,8 @@ impl<R: Read> TlogReader<R> {
     /// The next record, or None at the end of the data.
     pub fn next_record(&mut self) -> io::Result<Option<Record>> {
         loop {
-            self.fill(2 * MAX_RECORD)?;
-            let avail = self.buf.len() - self.start;
+            self.win.fill(2 * MAX_RECORD)?;
+            let avail = self.win.data().len();
             if avail == 0 {
                 return Ok(None);
             }
@@ -149,10 +115,10 @@ impl<R: Read> TlogReader<R> {
                 self.skip_corrupt(avail);
                 continue;
             }
-            let s = self.start;
-            let t_us = u64::from_be_bytes(self.buf[s..s + 8].try_into().expect("8 bytes"));
-            let expected = !self.in_corrupt;
-            let step = match parse(&self.buf[s + 8..], &mut self.cat) {
+            let d = self.win.data();
+            let t_us = u64::from_be_bytes(d[..8].try_into().expect("8 bytes"));
+            let expected = !self.sync.in_corrupt;
+            let step = match parse(&d[8..], &mut self.cat) {
                 Parse::Frame(f) => Step::Frame(
                     Box::new(Record {
                         t_us,
@@ -177,8 +143,8 @@ impl<R: Read> TlogReader<R> {
                         .cat
                         .lookup(rec.message_id)
                         .map_or("UNKNOWN", |(_, n)| n);
-                    self.start += 8 + len;
-                    self.in_corrupt = false;
+                    self.win.consume(8 + len);
+                    self.sync.in_corrupt = false;
                     self.last_t_us = Some(t_us);
                     self.stats.read += 1;
                     if rec.message.is_none() {
@@ -187,7 +153,7 @@ impl<R: Read> TlogReader<R> {
                     *self.stats.by_type.entry(rec.name.to_string()).or_default() += 1;
                     return Ok(Some(*rec));
                 }
-                Step::NeedMore if self.eof => {
+                Step::NeedMore if self.win.at_eof() => {
                     // a record cut off at the end
                     self.skip_corrupt(avail);
                 }
@@ -195,7 +161,7 @@ impl<R: Read> TlogReader<R> {
                     if expected && self.plausible(t_us) && self.record_or_end_at(8 + len) =>
                 {
                     self.stats.unknown_id += 1;
-                    self.start += 8 + len;
+                    self.win.consume(8 + len);
                     self.last_t_us = Some(t_us);
                 }
                 _ => self.skip_corrupt(1),

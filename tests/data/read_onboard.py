@@ -6,6 +6,7 @@ message name, the first and last IMU samples).
 
 usage: read_onboard.py ulog FILE | dataflash FILE
 """
+import contextlib
 import json
 import sys
 
@@ -59,4 +60,7 @@ def dataflash(path):
 
 if __name__ == "__main__":
     kind, path = sys.argv[1], sys.argv[2]
-    print(json.dumps(ulog(path) if kind == "ulog" else dataflash(path)))
+    # the readers print their warnings on stdout: keep it for the JSON
+    with contextlib.redirect_stdout(sys.stderr):
+        out = ulog(path) if kind == "ulog" else dataflash(path)
+    print(json.dumps(out))

@@ -12,8 +12,8 @@
 
 use super::format::{Format, text};
 use super::{FMT_LEN, FMT_TYPE, HEAD1, HEAD2};
-use crate::logs::RecordStats;
 use crate::logs::window::Window;
+use crate::logs::{RecordStats, Resync};
 use std::io::{self, Read};
 use std::sync::Arc;
 
@@ -36,7 +36,7 @@ pub struct DataFlashReader<R> {
     win: Window<R>,
     formats: Vec<Option<Arc<Format>>>,
     stats: RecordStats,
-    in_corrupt: bool,
+    sync: Resync,
     /// FMT records refused.
     pub bad_formats: u64,
 }
@@ -57,7 +57,7 @@ impl<R: Read> DataFlashReader<R> {
             win: Window::new(inner),
             formats,
             stats: RecordStats::default(),
-            in_corrupt: false,
+            sync: Resync::default(),
             bad_formats: 0,
         }
     }
@@ -71,12 +71,7 @@ impl<R: Read> DataFlashReader<R> {
     }
 
     fn skip_corrupt(&mut self, n: usize) {
-        if !self.in_corrupt {
-            self.stats.corrupt += 1;
-            self.in_corrupt = true;
-        }
-        self.stats.corrupt_bytes += n as u64;
-        self.win.consume(n);
+        self.sync.skip(&mut self.win, &mut self.stats, n);
     }
 
     /// The next FMT definition or record; None at the end.
@@ -111,7 +106,7 @@ impl<R: Read> DataFlashReader<R> {
                 self.skip_corrupt(n);
                 continue;
             }
-            self.in_corrupt = false;
+            self.sync.in_corrupt = false;
             if fmt.type_id == FMT_TYPE {
                 let p = &d[3..fmt.length];
                 let (type_id, length) = (p[0], usize::from(p[1]));

@@ -19,8 +19,8 @@
 //! files the two can differ, on intact ones they agree.
 
 use super::layout::{FieldDef, Layout, parse_format};
-use crate::logs::RecordStats;
 use crate::logs::window::Window;
+use crate::logs::{RecordStats, Resync};
 use std::collections::HashMap;
 use std::io::{self, Read};
 use std::sync::Arc;
@@ -107,7 +107,7 @@ pub struct UlogReader<R> {
     retired: Vec<(String, u64)>,
     appended: Vec<u64>,
     stats: RecordStats,
-    in_corrupt: bool,
+    sync: Resync,
     /// `S` records seen.
     pub syncs: u64,
     /// Subscriptions whose format could not be flattened.
@@ -140,7 +140,7 @@ impl<R: Read> UlogReader<R> {
             retired: Vec::new(),
             appended: Vec::new(),
             stats: RecordStats::default(),
-            in_corrupt: false,
+            sync: Resync::default(),
             syncs: 0,
             bad_formats: 0,
         })
@@ -182,12 +182,7 @@ impl<R: Read> UlogReader<R> {
     }
 
     fn skip_corrupt(&mut self, n: usize) {
-        if !self.in_corrupt {
-            self.stats.corrupt += 1;
-            self.in_corrupt = true;
-        }
-        self.stats.corrupt_bytes += n as u64;
-        self.win.consume(n);
+        self.sync.skip(&mut self.win, &mut self.stats, n);
     }
 
     /// In a corrupt stretch, whether a record that checks out starts here.
@@ -253,11 +248,11 @@ impl<R: Read> UlogReader<R> {
                 self.skip_corrupt(avail);
                 continue;
             }
-            if self.in_corrupt && !self.checks_out(size, ty, &d[3..3 + size]) {
+            if self.sync.in_corrupt && !self.checks_out(size, ty, &d[3..3 + size]) {
                 self.skip_corrupt(1);
                 continue;
             }
-            self.in_corrupt = false;
+            self.sync.in_corrupt = false;
             let payload_at = 3;
             match ty {
                 b'F' => {
