@@ -234,7 +234,18 @@ impl Gate {
         };
         self.used += 1;
         let b = self.bias;
-        let new_segment = std::mem::take(&mut self.pending_segment);
+        let mut new_segment = std::mem::take(&mut self.pending_segment);
+        // a hole since the last flight sample longer than gap_periods (its
+        // samples rejected: on the ground, without reference, not finite)
+        // is a new segment, never interpolated across
+        if let (Some((t_prev, _)), Some(p)) = (self.last_flight, self.period_s()) {
+            if !new_segment
+                && (s.t_us.saturating_sub(t_prev)) as f64 * 1e-6 > self.cfg.gap_periods * p
+            {
+                self.rejects.gap += 1;
+                new_segment = true;
+            }
+        }
         let axes = [
             AxisSample {
                 gyro: s.gyro[0] - b[0],
@@ -327,6 +338,46 @@ mod tests {
             panic!()
         };
         assert!(!new_segment);
+    }
+
+    /// Found by the onboard_log fuzz target: 4 KB of DataFlash whose
+    /// landed state flickered made 283 million interpolated samples.
+    #[test]
+    fn a_stretch_on_the_ground_mid_flight_is_a_new_segment_not_a_fill() {
+        let mut g = Gate::new(crate::settings::reader(&crate::settings::defaults()).gate);
+        for k in 0..100 {
+            g.push(&imu(k * 5000, 0.0));
+        }
+        g.set_armed(true);
+        g.set_reference(0.0, 0.0);
+        for k in 100..200 {
+            assert!(matches!(g.push(&imu(k * 5000, 0.0)), Gated::Sample { .. }));
+        }
+        // landed for 10 s, every sample rejected, then flying again
+        g.set_landed(true);
+        for k in 200..2200 {
+            assert_eq!(g.push(&imu(k * 5000, 0.0)), Gated::Rejected);
+        }
+        g.set_landed(false);
+        let Gated::Sample {
+            new_segment, fill, ..
+        } = g.push(&imu(2200 * 5000, 0.0))
+        else {
+            panic!()
+        };
+        assert!(new_segment && fill.is_none());
+        // 10 s of samples that are not finite, in flight
+        for k in 2201..4201 {
+            assert_eq!(g.push(&imu(k * 5000, f64::NAN)), Gated::Rejected);
+        }
+        let Gated::Sample {
+            new_segment, fill, ..
+        } = g.push(&imu(4201 * 5000, 0.0))
+        else {
+            panic!()
+        };
+        assert!(new_segment && fill.is_none());
+        assert_eq!(g.rejects.filled, 0);
     }
 
     #[test]

@@ -191,6 +191,11 @@ impl Layout {
         name: &str,
         formats: &HashMap<String, Vec<FieldDef>>,
     ) -> Result<Self, LayoutError> {
+        // count first, so that a format of huge nested arrays is refused
+        // before a name is made for each of its elements
+        if count(name, formats, 0)? > MAX_SIZE {
+            return Err(LayoutError::TooLarge);
+        }
         let mut flat: Vec<(String, Scalar)> = Vec::new();
         walk(name, "", formats, 0, &mut flat)?;
         while flat.last().is_some_and(|(n, _)| n.starts_with("_padding")) {
@@ -214,6 +219,32 @@ impl Layout {
     pub fn field(&self, name: &str) -> Option<FieldRef> {
         self.fields.get(name).copied()
     }
+}
+
+/// Scalars in `ty` flattened, stopping as soon as they exceed [`MAX_SIZE`].
+fn count(
+    ty: &str,
+    formats: &HashMap<String, Vec<FieldDef>>,
+    depth: usize,
+) -> Result<usize, LayoutError> {
+    if depth > MAX_DEPTH {
+        return Err(LayoutError::TooDeep);
+    }
+    let fields = formats
+        .get(ty)
+        .ok_or_else(|| LayoutError::UnknownType(ty.to_string()))?;
+    let mut n = 0usize;
+    for f in fields {
+        let one = match Scalar::parse(&f.ty) {
+            Some(_) => 1,
+            None => count(&f.ty, formats, depth + 1)?,
+        };
+        n = n.saturating_add(one.saturating_mul(f.array.max(1)));
+        if n > MAX_SIZE {
+            return Err(LayoutError::TooLarge);
+        }
+    }
+    Ok(n)
 }
 
 fn walk(
@@ -336,6 +367,9 @@ mod tests {
         );
         let f = formats(&["a:b x;", "b:a y;", "c:nosuch z;"]);
         assert_eq!(Layout::flatten("a", &f), Err(LayoutError::TooDeep));
+        // 65535^3 elements: refused by the count, at once
+        let big = formats(&["a:b[65535] x;", "b:c[65535] y;", "c:uint8_t[65535] z;"]);
+        assert_eq!(Layout::flatten("a", &big), Err(LayoutError::TooLarge));
         assert!(matches!(
             Layout::flatten("c", &f),
             Err(LayoutError::UnknownType(_))

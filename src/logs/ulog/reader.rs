@@ -100,7 +100,8 @@ pub struct UlogReader<R> {
     /// File version from the header.
     pub version: u8,
     formats: HashMap<String, Vec<FieldDef>>,
-    layouts: HashMap<String, Arc<Layout>>,
+    /// Flattened formats by name (None: refused), until the next `F` record.
+    layouts: HashMap<String, Option<Arc<Layout>>>,
     /// By msg_id, each with the records counted for it.
     subs: Vec<Option<(Subscription, u64)>>,
     /// Counts of msg_ids subscribed again (the old topic keeps its records).
@@ -356,10 +357,10 @@ impl<R: Read> UlogReader<R> {
 
     fn layout(&mut self, name: &str) -> Option<Arc<Layout>> {
         if let Some(l) = self.layouts.get(name) {
-            return Some(l.clone());
+            return l.clone();
         }
-        let l = Arc::new(Layout::flatten(name, &self.formats).ok()?);
+        let l = Layout::flatten(name, &self.formats).ok().map(Arc::new);
         self.layouts.insert(name.to_string(), l.clone());
-        Some(l)
+        l
     }
 }
