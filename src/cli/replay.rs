@@ -183,11 +183,15 @@ fn write_rows(
 }
 
 fn describe(s: &Summary, truth: Option<Truth>) -> String {
-    let mut out = format!("{}: {} ({})\n", s.file, s.status, s.note);
+    let mut out = format!("{} ({}): {} ({})\n", s.file, s.format, s.status, s.note);
     out += &format!(
-        "  messages {} read, {} corrupt stretch(es), {} unknown; samples {} used",
-        s.messages.read, s.messages.corrupt, s.messages.unknown_id, s.samples.used
+        "  records {} read, {} corrupt stretch(es), {} unknown",
+        s.messages.read, s.messages.corrupt, s.messages.unknown_id
     );
+    if s.messages.dropouts > 0 {
+        out += &format!(", {} logger dropout(s)", s.messages.dropouts);
+    }
+    out += &format!("; samples {} used", s.samples.used);
     if let Some(hz) = s.imu_rate_hz {
         out += &format!(", IMU {hz:.1} Hz");
     }
