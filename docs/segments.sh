@@ -121,11 +121,16 @@ for c in $cases; do
       for k in $(seq 1 "$n"); do
         for m in 0.455 0.510 0.582; do
           $M simulate --mass $m --duration 55 --seed $((10000 + 10 * k)) --ground-s 5 --out "p-$k-$m.tlog" > /dev/null
-          $M calibrate --flight "p-$k-$m.tlog:$m" --drag-exponent 0 --out "p-cal-$k-$m.json" > /dev/null
+          # a calibration flight in which the change test (at its configured
+          # false-alarm rate) sees a change is refused: counted, and skipped
+          if ! $M calibrate --flight "p-$k-$m.tlog:$m" --drag-exponent 0 --out "p-cal-$k-$m.json" > /dev/null 2> "p-cal-$k-$m.err"; then
+            echo "paper: calibration refused: $(cat "p-cal-$k-$m.err")"
+          fi
           $M simulate --mass $m --duration 55 --seed $((10000 + 10 * k + 5)) --out "pc-$k-$m.tlog" > /dev/null
         done
         for r in 0.455 0.510 0.582; do for m in 0.455 0.510 0.582; do
           [ $r = $m ] && continue
+          [ -f "p-cal-$k-$r.json" ] || continue
           $M replay "pc-$k-$m.tlog" --calibration "p-cal-$k-$r.json" --summary-json "pp-$r-$m-$k.sum.json" > /dev/null
         done; done
       done

@@ -13,6 +13,9 @@ use massest::settings;
 use massest::sim::{PayloadStep, Scenario, simulate};
 use std::path::PathBuf;
 
+mod support;
+use support::onboard_corpus::{Onboard, clean_log, onboard_cases};
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Fmt {
     Tlog,
@@ -224,95 +227,105 @@ fn each_reference_source_reads_its_onboard_equivalent() {
     }
 }
 
-// ---- damage -------------------------------------------------------------
-
-/// A ULog file as (header, records of (type, payload)).
-fn ulog_records(b: &[u8]) -> (Vec<u8>, Vec<(u8, Vec<u8>)>) {
-    let mut out = Vec::new();
-    let mut at = 16;
-    while at + 3 <= b.len() {
-        let size = usize::from(u16::from_le_bytes([b[at], b[at + 1]]));
-        out.push((b[at + 2], b[at + 3..at + 3 + size].to_vec()));
-        at += 3 + size;
-    }
-    (b[..16].to_vec(), out)
-}
-
-fn ulog_bytes(header: &[u8], recs: &[(u8, Vec<u8>)]) -> Vec<u8> {
-    let mut out = header.to_vec();
-    for (t, p) in recs {
-        out.extend_from_slice(&(p.len() as u16).to_le_bytes());
-        out.push(*t);
-        out.extend_from_slice(p);
-    }
-    out
-}
-
-/// The msg_id of a subscribed topic.
-fn ulog_id(recs: &[(u8, Vec<u8>)], topic: &str) -> u16 {
-    recs.iter()
-        .find(|(t, p)| *t == b'A' && &p[3..] == topic.as_bytes())
-        .map(|(_, p)| u16::from_le_bytes([p[1], p[2]]))
-        .unwrap()
-}
-
-/// A DataFlash log as records of (type, payload), with the lengths its FMTs give.
-fn df_records(b: &[u8]) -> Vec<(u8, Vec<u8>)> {
-    let mut len = vec![0usize; 256];
-    len[0x80] = 89;
-    let mut out = Vec::new();
-    let mut at = 0;
-    while at + 3 <= b.len() {
-        let t = b[at + 2];
-        let n = len[usize::from(t)];
-        let p = b[at + 3..at + n].to_vec();
-        if t == 0x80 {
-            len[usize::from(p[0])] = usize::from(p[1]);
-        }
-        out.push((t, p));
-        at += n;
-    }
-    out
-}
-
-fn df_bytes(recs: &[(u8, Vec<u8>)]) -> Vec<u8> {
-    let mut out = Vec::new();
-    for (t, p) in recs {
-        out.extend_from_slice(&[0xA3, 0x95, *t]);
-        out.extend_from_slice(p);
-    }
-    out
-}
-
-fn df_type(recs: &[(u8, Vec<u8>)], name: &str) -> u8 {
-    recs.iter()
-        .find(|(t, p)| {
-            *t == 0x80
-                && p[2..6].starts_with(name.as_bytes())
-                && (name.len() == 4 || p[2 + name.len()] == 0)
-        })
-        .map(|(_, p)| p[0])
-        .unwrap()
-}
+// ---- damage: the onboard corpus (tests/support/onboard_corpus.rs) ------
 
 fn no_alert(s: &Summary, what: &str) {
     assert!(s.alerts.is_empty(), "{what}: {:?}", s.alerts);
 }
 
-/// A flight calibrated at its own mass: damage must not make it raise an alert.
-fn clean(fmt: Fmt) -> (Vec<u8>, Calibration, Summary) {
-    let b = log(fmt, 0.455, 7, 40.0, None);
-    let cal = calibrate(&b, 0.455);
-    let s = run(&b, Some(&cal));
-    assert_eq!(s.status, "ok", "{}", s.note);
-    no_alert(&s, "clean");
-    (b, cal, s)
+/// Every case replayed with a calibration at the flight's own mass: the
+/// counts per case, and never an alert.
+fn corpus() -> std::collections::BTreeMap<&'static str, (Summary, Vec<u8>)> {
+    let cases = onboard_cases(7);
+    let cal = calibrate(&cases[0].bytes, 0.455);
+    cases
+        .into_iter()
+        .map(|c| {
+            let s = run(&c.bytes, Some(&cal));
+            no_alert(&s, c.name);
+            (c.name, (s, c.bytes))
+        })
+        .collect()
 }
 
 #[test]
-fn truncated_onboard_logs_are_read_up_to_the_cut() {
-    for fmt in [Fmt::Ulog, Fmt::DataFlash] {
-        let (b, cal, full) = clean(fmt);
+fn the_onboard_corpus_is_read_counted_and_raises_no_alert() {
+    let all = corpus();
+    let s = |n: &str| &all[n].0;
+    for clean in ["ulog_clean", "dataflash_clean"] {
+        assert_eq!(s(clean).status, "ok", "{}", s(clean).note);
+        assert_eq!(s(clean).messages.corrupt, 0);
+    }
+    let (u, d) = (s("ulog_clean"), s("dataflash_clean"));
+
+    // truncation: read up to the cut, the cut-off tail one corrupt stretch
+    for (cut, full) in [("ulog_truncated", u), ("dataflash_truncated", d)] {
+        assert!(s(cut).messages.read < full.messages.read, "{cut}");
+        assert_eq!(s(cut).messages.corrupt, 1, "{cut}");
+        assert!(s(cut).samples.used < full.samples.used, "{cut}");
+    }
+
+    // a corrupt FMT loses its type only
+    let c = s("ulog_corrupt_fmt");
+    assert_eq!(c.status, "no_imu", "{}", c.note);
+    assert!(!c.messages.by_type.contains_key("sensor_combined"));
+    assert_eq!(
+        c.messages.unknown_id, u.messages.by_type["sensor_combined"],
+        "its records have no subscription"
+    );
+    assert_eq!(
+        c.messages.by_type["input_rc"],
+        u.messages.by_type["input_rc"]
+    );
+    for name in ["dataflash_corrupt_fmt", "dataflash_fmt_length"] {
+        let c = s(name);
+        assert_eq!(c.status, "no_imu", "{name}: {}", c.note);
+        assert!(!c.messages.by_type.contains_key("IMU"), "{name}");
+        assert!(c.messages.corrupt > 0, "{name}");
+        assert_eq!(
+            c.messages.by_type["RCIN"], d.messages.by_type["RCIN"],
+            "{name}"
+        );
+    }
+
+    // unknown ids: skipped whole, nothing of the flight lost
+    let c = s("ulog_unknown_id");
+    assert_eq!((c.messages.unknown_id, c.messages.corrupt), (5, 0));
+    assert_eq!(c.messages.read, u.messages.read);
+    assert_eq!(c.mass_kg, u.mass_kg);
+    let c = s("dataflash_unknown_id");
+    assert_eq!(c.messages.read, d.messages.read);
+    assert_eq!((c.messages.corrupt, c.messages.corrupt_bytes), (5, 5 * 15));
+    assert_eq!(c.samples.used, d.samples.used);
+
+    // a dropout: counted, and the hole is a gap
+    let c = s("ulog_dropout");
+    assert_eq!(c.messages.dropouts, 1);
+    assert_eq!(
+        c.messages.by_type["sensor_combined"],
+        u.messages.by_type["sensor_combined"] - 40
+    );
+    assert!(c.samples.rejected["gap"] >= 1, "{:?}", c.samples.rejected);
+    assert_eq!(c.status, "ok", "{}", c.note);
+
+    // sample-time jumps: a new segment
+    let c = s("ulog_time_jump");
+    assert!(c.samples.rejected["gap"] >= 1, "{:?}", c.samples.rejected);
+    assert!(c.segments.len() >= 2, "{:?}", c.segments);
+    let c = s("dataflash_time_jump");
+    assert!(
+        c.samples.rejected["clock_restart"] >= 1,
+        "{:?}",
+        c.samples.rejected
+    );
+}
+
+#[test]
+fn truncated_onboard_logs_are_read_up_to_any_cut() {
+    for fmt in [Onboard::Ulog, Onboard::DataFlash] {
+        let b = clean_log(fmt, 7);
+        let cal = calibrate(&b, 0.455);
+        let full = run(&b, Some(&cal));
         for frac in [0.001, 0.3, 0.5001, 0.77, 0.999] {
             let cut = (b.len() as f64 * frac) as usize;
             let s = run(&b[..cut], Some(&cal));
@@ -325,156 +338,6 @@ fn truncated_onboard_logs_are_read_up_to_the_cut() {
         }
         // a cut inside the ULog header is an error, not a panic
         let s = replay(&b[..10], "t", &replay_cfg(), Some(&cal), |_| {});
-        if fmt == Fmt::Ulog {
-            assert!(s.is_err());
-        }
+        assert_eq!(s.is_err(), fmt == Onboard::Ulog);
     }
-}
-
-#[test]
-fn a_corrupt_fmt_record_loses_its_type_only() {
-    // ULog: the IMU topic's format garbled -> its subscription is refused
-    let (b, cal, _) = clean(Fmt::Ulog);
-    let (h, mut recs) = ulog_records(&b);
-    for (t, p) in recs.iter_mut() {
-        if *t == b'F' && p.starts_with(b"sensor_combined:") {
-            let bad = String::from_utf8_lossy(p).replace("float[3] gyro_rad", "flaot[3] gyro_rad");
-            *p = bad.into_bytes();
-        }
-    }
-    let s = run(&ulog_bytes(&h, &recs), Some(&cal));
-    assert_eq!(s.status, "no_imu", "{}", s.note);
-    assert!(!s.messages.by_type.contains_key("sensor_combined"));
-    assert!(
-        s.messages.unknown_id > 0,
-        "its records have no subscription"
-    );
-    no_alert(&s, "ulog corrupt FMT");
-    // DataFlash: the IMU FMT with a type character pymavlink refuses
-    let (b, cal, _) = clean(Fmt::DataFlash);
-    let mut recs = df_records(&b);
-    let imu = df_type(&recs, "IMU");
-    for (t, p) in recs.iter_mut() {
-        if *t == 0x80 && p[0] == imu {
-            p[6] = b'w';
-        }
-    }
-    let s = run(&df_bytes(&recs), Some(&cal));
-    assert_eq!(s.status, "no_imu", "{}", s.note);
-    assert!(!s.messages.by_type.contains_key("IMU"));
-    assert!(s.messages.corrupt > 0);
-    assert!(s.messages.by_type["RCIN"] > 0, "other types still read");
-    no_alert(&s, "dataflash corrupt FMT");
-    // DataFlash: a FMT whose stated length does not match its columns
-    let mut recs = df_records(&b);
-    for (t, p) in recs.iter_mut() {
-        if *t == 0x80 && p[0] == imu {
-            p[1] -= 4;
-        }
-    }
-    let s = run(&df_bytes(&recs), Some(&cal));
-    assert_eq!(s.status, "no_imu", "{}", s.note);
-    no_alert(&s, "dataflash FMT length");
-}
-
-#[test]
-fn unknown_ids_are_skipped_whole() {
-    let (b, cal, full) = clean(Fmt::Ulog);
-    let (h, mut recs) = ulog_records(&b);
-    let at = recs.len() / 2;
-    for k in 0..5 {
-        recs.insert(
-            at + k * 100,
-            (b'D', vec![0xEE, 0x7E, 1, 2, 3, 4, 5, 6, 7, 8]),
-        );
-    }
-    recs.insert(at + 1, (b'X', vec![9; 30])); // a message type from a newer PX4
-    let s = run(&ulog_bytes(&h, &recs), Some(&cal));
-    assert_eq!(s.messages.unknown_id, 5);
-    assert_eq!(s.messages.read, full.messages.read);
-    assert_eq!(s.messages.corrupt, 0);
-    assert_eq!(s.mass_kg, full.mass_kg, "nothing of the flight lost");
-    no_alert(&s, "ulog unknown id");
-
-    let (b, cal, full) = clean(Fmt::DataFlash);
-    let mut recs = df_records(&b);
-    let at = recs.len() / 2;
-    for k in 0..5 {
-        recs.insert(at + k * 100, (200, vec![1; 12])); // a type without FMT
-    }
-    let s = run(&df_bytes(&recs), Some(&cal));
-    assert_eq!(s.messages.read, full.messages.read);
-    assert_eq!(s.messages.corrupt, 5, "each is a skipped stretch");
-    assert_eq!(s.messages.corrupt_bytes, 5 * 15);
-    assert_eq!(s.samples.used, full.samples.used);
-    no_alert(&s, "dataflash unknown type");
-}
-
-#[test]
-fn ulog_dropouts_are_counted_and_the_hole_is_a_gap() {
-    let (b, cal, full) = clean(Fmt::Ulog);
-    let (h, mut recs) = ulog_records(&b);
-    let imu = ulog_id(&recs, "sensor_combined");
-    // the logger lost 200 ms mid-flight: a dropout record where the IMU records are missing
-    let data: Vec<usize> = recs
-        .iter()
-        .enumerate()
-        .filter(|(_, (t, p))| *t == b'D' && u16::from_le_bytes([p[0], p[1]]) == imu)
-        .map(|(i, _)| i)
-        .collect();
-    let (from, to) = (data[4000], data[4040]);
-    recs.drain(from..to);
-    recs.insert(from, (b'O', 200u16.to_le_bytes().to_vec()));
-    let s = run(&ulog_bytes(&h, &recs), Some(&cal));
-    assert_eq!(s.messages.dropouts, 1);
-    assert_eq!(
-        s.messages.by_type["sensor_combined"],
-        full.messages.by_type["sensor_combined"] - 40
-    );
-    assert!(s.samples.rejected["gap"] >= 1, "{:?}", s.samples.rejected);
-    assert_eq!(s.status, "ok", "{}", s.note);
-    no_alert(&s, "ulog dropout");
-}
-
-#[test]
-fn a_sample_time_jump_starts_a_new_segment_without_an_alert() {
-    // ULog: sensor_combined timestamps jump 20 s ahead mid-flight
-    let (b, cal, _) = clean(Fmt::Ulog);
-    let (h, mut recs) = ulog_records(&b);
-    let imu = ulog_id(&recs, "sensor_combined");
-    let mut n = 0;
-    for (t, p) in recs.iter_mut() {
-        if *t == b'D' && u16::from_le_bytes([p[0], p[1]]) == imu {
-            n += 1;
-            if n > 4000 {
-                let ts = u64::from_le_bytes(p[2..10].try_into().unwrap()) + 20_000_000;
-                p[2..10].copy_from_slice(&ts.to_le_bytes());
-            }
-        }
-    }
-    let s = run(&ulog_bytes(&h, &recs), Some(&cal));
-    assert!(s.samples.rejected["gap"] >= 1, "{:?}", s.samples.rejected);
-    assert!(s.segments.len() >= 2, "{:?}", s.segments);
-    no_alert(&s, "ulog time jump");
-    // DataFlash: IMU TimeUS jumps back 3 s (a sensor restart)
-    let (b, cal, _) = clean(Fmt::DataFlash);
-    let mut recs = df_records(&b);
-    let imu = df_type(&recs, "IMU");
-    let mut n = 0;
-    for (t, p) in recs.iter_mut() {
-        if *t == imu {
-            n += 1;
-            if n > 4000 {
-                let ts = u64::from_le_bytes(p[0..8].try_into().unwrap()) - 3_000_000;
-                p[0..8].copy_from_slice(&ts.to_le_bytes());
-            }
-        }
-    }
-    let s = run(&df_bytes(&recs), Some(&cal));
-    assert!(
-        s.samples.rejected["clock_restart"] >= 1,
-        "{:?}",
-        s.samples.rejected
-    );
-    no_alert(&s, "dataflash time jump");
 }

@@ -3,3 +3,7 @@
 // each test crate uses its own part of the corpus
 #[allow(dead_code)]
 pub mod corpus;
+
+// the onboard formats' cases
+#[allow(dead_code)]
+pub mod onboard_corpus;
