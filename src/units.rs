@@ -20,6 +20,14 @@ pub fn roll_pitch_of_quat([w, x, y, z]: [f64; 4]) -> (f64, f64) {
     )
 }
 
+/// The unit quaternion `[w, x, y, z]` of a roll then a pitch (rad), zero
+/// yaw: what [`roll_pitch_of_quat`] undoes.
+pub fn quat_of_roll_pitch(roll: f64, pitch: f64) -> [f64; 4] {
+    let (cr, sr) = ((roll / 2.0).cos(), (roll / 2.0).sin());
+    let (cp, sp) = ((pitch / 2.0).cos(), (pitch / 2.0).sin());
+    [cr * cp, sr * cp, cr * sp, -sr * sp]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -36,14 +44,9 @@ mod tests {
     #[test]
     fn quaternion_of_a_roll_then_pitch_gives_them_back() {
         let (r, p) = (0.3f64, -0.2f64);
-        // q = q_pitch * q_roll (ZYX with zero yaw)
-        let (cr, sr, cp, sp) = (
-            (r / 2.0).cos(),
-            (r / 2.0).sin(),
-            (p / 2.0).cos(),
-            (p / 2.0).sin(),
-        );
-        let q = [cr * cp, sr * cp, cr * sp, -sr * sp];
+        let q = quat_of_roll_pitch(r, p);
+        let n: f64 = q.iter().map(|v| v * v).sum();
+        assert_relative_eq!(n, 1.0, epsilon = 1e-12);
         let (rr, pp) = roll_pitch_of_quat(q);
         assert_relative_eq!(rr, r, epsilon = 1e-12);
         assert_relative_eq!(pp, p, epsilon = 1e-12);

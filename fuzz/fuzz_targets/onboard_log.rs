@@ -7,28 +7,26 @@
 
 use libfuzzer_sys::fuzz_target;
 use massest::logs::dataflash::DataFlashReader;
+use massest::logs::dataflash::writer::DataFlashWriter;
+use massest::logs::ulog::writer::UlogWriter;
 use massest::logs::ulog::{Item, UlogReader};
 use massest::replay::replay;
 use massest::settings;
 
-const ULOG_HEADER: [u8; 16] = *b"ULog\x01\x12\x35\x01\x00\x00\x00\x00\x00\x00\x00\x00";
-/// The FMT of FMT, as ArduPilot writes it first.
-fn dataflash_header() -> Vec<u8> {
-    let mut h = vec![0xA3, 0x95, 0x80, 0x80, 89];
-    let mut pad = |s: &str, n: usize| {
-        let mut b = s.as_bytes().to_vec();
-        b.resize(n, 0);
-        h.extend(b);
-    };
-    pad("FMT", 4);
-    pad("BBnNZ", 16);
-    pad("Type,Length,Name,Format,Columns", 64);
-    h
+/// What the writers put first: the ULog header and flag bits, or the
+/// DataFlash FMT of FMT.
+fn header(ulog: bool) -> Vec<u8> {
+    if ulog {
+        UlogWriter::new(Vec::new(), 0).and_then(|w| w.finish())
+    } else {
+        DataFlashWriter::new(Vec::new()).and_then(|w| w.finish())
+    }
+    .expect("in memory")
 }
 
 fuzz_target!(|data: &[u8]| {
     let Some((&choice, rest)) = data.split_first() else { return };
-    let mut bytes = if choice & 1 == 0 { ULOG_HEADER.to_vec() } else { dataflash_header() };
+    let mut bytes = header(choice & 1 == 0);
     bytes.extend_from_slice(rest);
     if choice & 1 == 0 {
         let mut r = UlogReader::new(&bytes[..]).expect("a ULog header");

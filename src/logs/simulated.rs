@@ -13,13 +13,12 @@
 use crate::logs::dataflash::writer::DataFlashWriter;
 use crate::logs::ulog::writer::{Fields, UlogWriter};
 use crate::mavlink::dialect::{MavMessage, RAW_IMU_DATA, RC_CHANNELS_DATA};
-use crate::mavlink::flight_log::{BOOT_OFFSET_US, LogOptions, flight_messages};
+use crate::mavlink::flight_log::{
+    BOOT_OFFSET_US, LogOptions, STICK_RAD, flight_messages, is_armed, takeoff_s,
+};
 use crate::sim::{Flight, Scenario};
-use crate::units::G0;
+use crate::units::{G0, quat_of_roll_pitch, stick_of_pwm};
 use std::io::{self, Write};
-
-/// Stick range of the simulated RC: 500 us of PWM per 45 degrees.
-const STICK_RAD: f64 = std::f64::consts::FRAC_PI_4;
 
 /// The PX4 formats written (v1.14 field names; only the fields used, and
 /// the ones beside them a reader must skip).
@@ -59,15 +58,9 @@ fn channels(c: &RC_CHANNELS_DATA, n: usize) -> Vec<u16> {
     ch
 }
 
+/// The simulated RC's stick (1500 +- 500 us).
 fn stick(pwm: u16) -> f64 {
-    (f64::from(pwm) - 1500.0) / 500.0
-}
-
-/// A set point quaternion `[w, x, y, z]` of roll then pitch, zero yaw.
-fn quat(roll: f64, pitch: f64) -> [f32; 4] {
-    let (cr, sr) = ((roll / 2.0).cos(), (roll / 2.0).sin());
-    let (cp, sp) = ((pitch / 2.0).cos(), (pitch / 2.0).sin());
-    [cr * cp, sr * cp, cr * sp, -sr * sp].map(|v| v as f32)
+    stick_of_pwm(f64::from(pwm), 1000.0, 2000.0)
 }
 
 /// Writes `flight` as a PX4 ULog file. Returns the log time of take-off,
@@ -95,9 +88,7 @@ pub fn write_ulog<W: Write>(
         let boot = BOOT_OFFSET_US + t_us;
         match msg {
             MavMessage::HEARTBEAT(h) => {
-                let armed = h
-                    .base_mode
-                    .contains(crate::mavlink::dialect::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+                let armed = is_armed(&h);
                 if armed && armed_at == 0 {
                     armed_at = boot;
                 }
@@ -160,7 +151,7 @@ pub fn write_ulog<W: Write>(
                     .u8(1)
                     .u8(u8::from(roll != 0.0 || pitch != 0.0));
                 log.data(manual, &p.0)?;
-                let q = quat(roll * STICK_RAD, pitch * STICK_RAD);
+                let q = quat_of_roll_pitch(roll * STICK_RAD, pitch * STICK_RAD).map(|v| v as f32);
                 let p = Fields::new()
                     .u64(boot)
                     .f32(0.0)
@@ -178,7 +169,7 @@ pub fn write_ulog<W: Write>(
         }
     }
     log.finish()?;
-    Ok((opts.ground_s / scenario.ts).round() * scenario.ts)
+    Ok(takeoff_s(scenario, opts))
 }
 
 /// DataFlash type ids (ArduCopter's own where it has fixed ones).
@@ -249,9 +240,7 @@ pub fn write_dataflash<W: Write>(
                     // Stabilize, ModeNum 0, set by RC
                     log.write(MODE, &Fields::new().u64(boot).u8(0).u8(0).u8(1).0)?;
                 }
-                let now = h
-                    .base_mode
-                    .contains(crate::mavlink::dialect::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+                let now = is_armed(&h);
                 if now != armed {
                     armed = now;
                     log.write(EV, &Fields::new().u64(boot).u8(if now { 10 } else { 11 }).0)?;
@@ -310,5 +299,5 @@ pub fn write_dataflash<W: Write>(
         }
     }
     log.finish()?;
-    Ok((opts.ground_s / scenario.ts).round() * scenario.ts)
+    Ok(takeoff_s(scenario, opts))
 }

@@ -26,7 +26,7 @@ pub const BOOT_OFFSET_US: u64 = 10_000_000;
 /// Standard gravity, m/s^2.
 const G0: f64 = 9.80665;
 /// Stick range: 500 us of PWM per 45 degrees.
-const STICK_RAD: f64 = std::f64::consts::FRAC_PI_4;
+pub const STICK_RAD: f64 = std::f64::consts::FRAC_PI_4;
 
 /// How the flight is logged.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -198,7 +198,19 @@ pub fn write_flight<W: Write>(
         log.write(LOG_EPOCH_US + t_us, opts.version, opts.system_id, 1, &msg)?;
     }
     log.finish()?;
-    Ok((opts.ground_s / scenario.ts).round() * scenario.ts)
+    Ok(takeoff_s(scenario, opts))
+}
+
+/// The log time of take-off, s since the first record: the same in every
+/// format the flight is written in.
+pub fn takeoff_s(scenario: &Scenario, opts: &LogOptions) -> f64 {
+    (opts.ground_s / scenario.ts).round() * scenario.ts
+}
+
+/// The simulated heartbeat says armed.
+pub fn is_armed(h: &HEARTBEAT_DATA) -> bool {
+    h.base_mode
+        .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED)
 }
 
 #[cfg(test)]

@@ -146,11 +146,10 @@ impl<R: Read> TlogReader<R> {
                     self.win.consume(8 + len);
                     self.sync.in_corrupt = false;
                     self.last_t_us = Some(t_us);
-                    self.stats.read += 1;
+                    self.stats.count(rec.name);
                     if rec.message.is_none() {
                         self.stats.undecodable += 1;
                     }
-                    *self.stats.by_type.entry(rec.name.to_string()).or_default() += 1;
                     return Ok(Some(*rec));
                 }
                 Step::NeedMore if self.win.at_eof() => {

@@ -106,6 +106,8 @@ pub struct Format {
     pub name: String,
     /// Record length with the 3-byte header, as the FMT record states it.
     pub length: usize,
+    /// The `TimeUS` column, where there is one.
+    pub time: Option<(usize, Column)>,
     /// The columns fill `length - 3` bytes exactly; records of a format
     /// that does not cannot be unpacked (pymavlink fails on each).
     pub consistent: bool,
@@ -135,13 +137,22 @@ impl Format {
             columns.push((label, offset, col));
             offset += col.size;
         }
-        Some(Self {
+        let mut f = Self {
             type_id,
             name: name.to_string(),
             length,
+            time: None,
             consistent: length >= 3 && offset == length - 3,
             columns,
-        })
+        };
+        f.time = f.field("TimeUS");
+        Some(f)
+    }
+
+    /// A record's `TimeUS`, us since boot.
+    pub fn time_us(&self, payload: &[u8]) -> Option<u64> {
+        let (o, c) = self.time?;
+        c.value_u64(payload.get(o..)?)
     }
 
     /// A column by label: its offset in the payload and its kind.

@@ -45,19 +45,11 @@ pub fn read_events<R: Read>(
     let mut reader = DataFlashReader::new(r);
     let mut decoder = DataFlashDecoder::new(cfg);
     let mut span: Option<(u64, u64)> = None;
-    let mut time_field: Vec<Option<Option<(usize, format::Column)>>> = vec![None; 256];
     while let Some(item) = reader.next_item()? {
         match item {
-            Item::Format(f) => {
-                decoder.defined(f);
-                time_field[usize::from(f.type_id)] = Some(f.field("TimeUS"));
-            }
+            Item::Format(f) => decoder.defined(f),
             Item::Record { fmt, payload } => {
-                let tf =
-                    time_field[usize::from(fmt.type_id)].get_or_insert_with(|| fmt.field("TimeUS"));
-                let Some(t_us) =
-                    tf.and_then(|(o, c)| payload.get(o..).and_then(|b| c.value_u64(b)))
-                else {
+                let Some(t_us) = fmt.time_us(payload) else {
                     continue;
                 };
                 let (first, _) = *span.insert(span.map_or((t_us, t_us), |(a, b)| (a, b.max(t_us))));

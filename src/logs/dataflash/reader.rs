@@ -37,8 +37,6 @@ pub struct DataFlashReader<R> {
     formats: Vec<Option<Arc<Format>>>,
     stats: RecordStats,
     sync: Resync,
-    /// FMT records refused.
-    pub bad_formats: u64,
 }
 
 impl<R: Read> DataFlashReader<R> {
@@ -58,7 +56,6 @@ impl<R: Read> DataFlashReader<R> {
             formats,
             stats: RecordStats::default(),
             sync: Resync::default(),
-            bad_formats: 0,
         }
     }
 
@@ -114,7 +111,6 @@ impl<R: Read> DataFlashReader<R> {
                 let new = Format::new(type_id, &name, length, &chars, &labels);
                 if new.is_none() {
                     // refused as pymavlink refuses it: scanning goes on after the header
-                    self.bad_formats += 1;
                     self.stats.undecodable += 1;
                     self.skip_corrupt(3);
                     continue;

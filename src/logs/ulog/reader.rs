@@ -97,8 +97,6 @@ pub struct UlogReader<R> {
     pub start_us: u64,
     /// Largest data timestamp so far (pyulog's last timestamp), us.
     pub last_us: u64,
-    /// File version from the header.
-    pub version: u8,
     formats: HashMap<String, Vec<FieldDef>>,
     /// Flattened formats by name (None: refused), until the next `F` record.
     layouts: HashMap<String, Option<Arc<Layout>>>,
@@ -109,10 +107,6 @@ pub struct UlogReader<R> {
     appended: Vec<u64>,
     stats: RecordStats,
     sync: Resync,
-    /// `S` records seen.
-    pub syncs: u64,
-    /// Subscriptions whose format could not be flattened.
-    pub bad_formats: u64,
 }
 
 impl<R: Read> UlogReader<R> {
@@ -127,14 +121,12 @@ impl<R: Read> UlogReader<R> {
                 "not a ULog file (no ULog header)",
             ));
         }
-        let version = h[7];
         let start_us = u64::from_le_bytes(h[8..16].try_into().expect("8 bytes"));
         win.consume(HEADER);
         Ok(Self {
             win,
             start_us,
             last_us: start_us,
-            version,
             formats: HashMap::new(),
             layouts: HashMap::new(),
             subs: Vec::new(),
@@ -142,8 +134,6 @@ impl<R: Read> UlogReader<R> {
             appended: Vec::new(),
             stats: RecordStats::default(),
             sync: Resync::default(),
-            syncs: 0,
-            bad_formats: 0,
         })
     }
 
@@ -306,7 +296,6 @@ impl<R: Read> UlogReader<R> {
                             return Ok(Some(Item::Subscribed { msg_id, sub }));
                         }
                         None => {
-                            self.bad_formats += 1;
                             self.set_sub(msg_id, None);
                             continue;
                         }
@@ -348,7 +337,6 @@ impl<R: Read> UlogReader<R> {
                     self.stats.dropouts += 1;
                     return Ok(Some(Item::Dropout { ms }));
                 }
-                b'S' => self.syncs += 1,
                 _ => {}
             }
             self.win.consume(3 + size);

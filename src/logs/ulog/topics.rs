@@ -29,7 +29,8 @@ enum ImuTopic {
     SensorGyro,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+/// What a subscribed msg_id carries: plain offsets, copied per record.
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum Role {
     Combined {
         gyro: [FieldRef; 3],
@@ -195,7 +196,7 @@ impl UlogDecoder {
 
     /// The event of one data record, if it is one massest uses.
     pub fn decode(&mut self, msg_id: u16, p: &[u8], t_us: u64) -> Option<Event> {
-        let role = self.roles.get(&msg_id)?.clone();
+        let role = *self.roles.get(&msg_id)?;
         let g = |f: &FieldRef| f.get(p).unwrap_or(f64::NAN);
         match role {
             Role::Combined {
