@@ -197,7 +197,7 @@ fn flight_ratios<R: Read>(
             reason: format!(
                 "the mass changes at {:.1} s of the log (the drag-to-mass ratio by {:+.0} %): a calibration flight must keep one known mass; cut the log before the change or fly it again",
                 c.t_s + to_log,
-                100.0 * c.rel_change
+                100.0 * c.rel_change.mean
             ),
         });
     }

@@ -12,6 +12,7 @@ pub mod calibrate;
 pub mod calibration;
 pub mod config;
 pub mod daemon;
+pub mod decide;
 pub mod demo;
 pub mod detect;
 pub mod drag_law;

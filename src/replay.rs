@@ -64,10 +64,10 @@ impl Row {
             mass_sd_kg: o.mass.map(|m| m.sd()),
             change_kg: o.change_kg,
             mass_ekf_kg: o.mass_ekf.map(|m| m.mass),
-            a_roll: axis(0).map(|r| r.0),
-            a_roll_sd: axis(0).map(|r| r.1),
-            a_pitch: axis(1).map(|r| r.0),
-            a_pitch_sd: axis(1).map(|r| r.1),
+            a_roll: axis(0).map(|r| r.mean),
+            a_roll_sd: axis(0).map(|r| r.sd()),
+            a_pitch: axis(1).map(|r| r.mean),
+            a_pitch_sd: axis(1).map(|r| r.sd()),
             rel_sd: o.mass.map(|m| m.sd() / m.mass),
             segment_start_s: o.segment_start_s.map(|t| t + to_log),
             alerts: o
@@ -384,9 +384,9 @@ fn method_summaries(p: &Pipeline) -> BTreeMap<String, MethodSummary> {
         let mut ratio = BTreeMap::new();
         let mut masses = Vec::new();
         for (i, e) in per_axis.iter().enumerate() {
-            let Some((a, var)) = *e else { continue };
-            ratio.insert(AXES[i].to_string(), [a, var.max(0.0).sqrt()]);
-            if let Some(m) = laws.and_then(|l| l[i].mass(a, var).ok()) {
+            let Some(e) = *e else { continue };
+            ratio.insert(AXES[i].to_string(), [e.mean, e.sd()]);
+            if let Some(m) = laws.and_then(|l| l[i].mass(e.mean, e.var).ok()) {
                 masses.push(m);
             }
         }
@@ -442,9 +442,9 @@ fn change_summaries(p: &Pipeline, to_log: f64) -> Vec<ChangeSummary> {
         .map(|c| ChangeSummary {
             t_s: c.t_s + to_log,
             detected_t_s: c.detected_t_s + to_log,
-            delta_kg: c.delta_kg,
-            delta_sd_kg: c.delta_sd_kg,
-            ratio_change: c.rel_change,
+            delta_kg: c.delta.map(|d| d.mass),
+            delta_sd_kg: c.delta.map(|d| d.sd()),
+            ratio_change: c.rel_change.mean,
             statistic: c.stat,
             threshold: p.threshold(),
         })

@@ -74,7 +74,7 @@ fn unchanged_long_flight_is_quiet_and_grows_precise() {
     assert!(first(&out, Severity::Warning).is_none() && first(&out, Severity::Critical).is_none());
     assert!(pipe.changes().is_empty());
     assert_eq!(pipe.segments().len(), 1);
-    let ratio_sd = |o: &Output| o.ratio[0].unwrap().1;
+    let ratio_sd = |o: &Output| o.ratio[0].unwrap().sd();
     let at_90 = ratio_sd(out.iter().find(|o| o.t_s >= 90.0).unwrap());
     let last = out.last().unwrap();
     assert!(
@@ -111,7 +111,7 @@ fn pick_up_is_found_at_its_time_and_lands() {
         assert_eq!(before, 0, "seed {seed}");
         let c = pipe.changes()[0];
         assert!((c.t_s - 45.0).abs() <= 3.0, "seed {seed}: {c:?}");
-        let (d, sd) = (c.delta_kg.unwrap(), c.delta_sd_kg.unwrap());
+        let (d, sd) = (c.delta.unwrap().mass, c.delta.unwrap().sd());
         assert!((d - 0.127).abs() < 4.0 * sd, "seed {seed}: {c:?}");
         assert!(
             first(&out, Severity::Warning).unwrap() - 45.0 <= 15.0,
@@ -159,7 +159,7 @@ fn payload_picked_up_on_the_ground_is_reported_at_take_off() {
     let c = pipe.changes()[0];
     assert_eq!(c.t_s, 100.0, "the change is dated at take-off: {c:?}");
     assert!(
-        (c.delta_kg.unwrap() - 0.127).abs() < 4.0 * c.delta_sd_kg.unwrap(),
+        (c.delta.unwrap().mass - 0.127).abs() < 4.0 * c.delta.unwrap().sd(),
         "{c:?}"
     );
     assert!(first(&out, Severity::Warning).is_some());

@@ -119,7 +119,7 @@ impl Status {
             mass_sd_kg: o.mass.map(|m| m.sd()),
             change_kg: o.change_kg,
             mass_ekf_kg: o.mass_ekf.map(|m| m.mass),
-            ratio: o.ratio.iter().map(|r| r.map(|r| r.0)).collect(),
+            ratio: o.ratio.iter().map(|r| r.map(|r| r.mean)).collect(),
         });
         if out.is_some() {
             self.calibrated = out.is_some_and(|o| o.mass.is_some()) || self.calibrated;

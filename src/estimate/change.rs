@@ -22,7 +22,10 @@
 //! a part of five blocks. Axes are fused by inverse variance and the
 //! statistic is `T_j = r_j^2 / V_j`: a two-segment GLR with known variance,
 //! scanned over the candidate change times of the last `window` blocks,
-//! every block.
+//! every block. The pooling and `T` are [`super::pooled_change`]'s, the
+//! same statistic the pipeline confirms a split and compares two flights
+//! with; only the parts differ (here first-order offsets from the
+//! segment's ratio `a`, which is also the reference `c_i`).
 //!
 //! The scan tests many change times every second, and a segment is tested
 //! again every second: multiple testing. The threshold pays for it: it is
@@ -35,6 +38,8 @@
 //! 2000 h, 20 to 1694 alarms) and 0.61 to 0.71 at `W = 95`
 //! (docs/results.md gives the runs).
 
+use super::fuse::Gaussian;
+use super::pooled_change::{AxisParts, pool};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -70,17 +75,13 @@ pub struct ScanConfig {
 }
 
 /// One axis's two parts at a candidate: ratio offsets from the segment's
-/// ratio and their variances (the first-order estimates of the module docs).
+/// ratio with their variances (the first-order estimates of the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Parts {
     /// `a_before - a`, 1/s.
-    pub before: f64,
-    /// Its variance.
-    pub var_before: f64,
+    pub before: Gaussian,
     /// `a_after - a`, 1/s.
-    pub after: f64,
-    /// Its variance.
-    pub var_after: f64,
+    pub after: Gaussian,
 }
 
 /// The most likely change in the segment.
@@ -90,10 +91,8 @@ pub struct Candidate {
     pub block: usize,
     /// The statistic `T` (chi-square scale).
     pub stat: f64,
-    /// Relative change of the ratio, fused over axes.
-    pub rel_change: f64,
-    /// Its standard deviation.
-    pub rel_sd: f64,
+    /// Relative change of the ratio, fused over axes, with its variance.
+    pub rel_change: Gaussian,
     /// No split nearer the end, down to [`MIN_LOCATE`] blocks, fits
     /// better: the change time is known (a detection waits for it).
     pub settled: bool,
@@ -140,12 +139,12 @@ impl Prefix {
 
     /// The offset of one part `lo..hi` from the segment's ratio and its
     /// variance `v / I`.
-    fn part(&self, lo: usize, hi: usize, v: f64) -> Option<(f64, f64)> {
+    fn part(&self, lo: usize, hi: usize, v: f64) -> Option<Gaussian> {
         let i = self.i[hi] - self.i[lo];
         if i.is_nan() || i <= 1e-9 {
             return None;
         }
-        Some(((self.h[hi] - self.h[lo]) / i, v / i))
+        Some(Gaussian::new((self.h[hi] - self.h[lo]) / i, v / i))
     }
 }
 
@@ -171,51 +170,40 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
         .iter()
         .map(|a| Prefix::new(a.influence, a.information))
         .collect();
-    let mut best: Option<(usize, f64, f64, f64)> = None;
+    let mut best: Option<(usize, f64, Gaussian)> = None;
     let mut best_any: Option<(usize, f64)> = None;
     for j in lo..=hi_locate {
-        let (mut w, mut wr) = (0.0, 0.0);
-        for (ax, p) in axes.iter().zip(&prefixes) {
-            if !p.excited(j, nb) {
-                continue;
-            }
-            let (Some(before), Some(after)) =
-                (p.part(0, j, ax.var_floor), p.part(j, nb, ax.var_floor))
-            else {
-                continue;
-            };
-            let r = (after.0 - before.0) / ax.a;
-            let v = (after.1 + before.1) / (ax.a * ax.a);
-            if v.is_finite() && v > 0.0 && r.is_finite() {
-                w += 1.0 / v;
-                wr += r / v;
-            }
-        }
-        if w <= 0.0 {
+        let parts = axes
+            .iter()
+            .zip(&prefixes)
+            .filter(|(_, p)| p.excited(j, nb))
+            .filter_map(|(ax, p)| {
+                Some(AxisParts {
+                    before: p.part(0, j, ax.var_floor)?,
+                    after: p.part(j, nb, ax.var_floor)?,
+                    reference: ax.a,
+                })
+            });
+        let Some(pooled) = pool(parts) else {
             continue;
-        }
-        let r = wr / w;
-        let stat = r * r * w;
+        };
+        let stat = pooled.stat();
         if best_any.is_none_or(|b| stat > b.1) {
             best_any = Some((j, stat));
         }
         if j <= hi && best.is_none_or(|b| stat > b.1) {
-            best = Some((j, stat, r, (1.0 / w).sqrt()));
+            best = Some((j, stat, pooled.gaussian()));
         }
     }
-    let (j, stat, rel_change, rel_sd) = best?;
+    let (j, stat, rel_change) = best?;
     let settled = best_any.is_none_or(|b| b.0 == j);
     let parts = axes
         .iter()
         .zip(&prefixes)
         .map(|(ax, p)| {
-            let b = p.part(0, j, ax.var_floor)?;
-            let a = p.part(j, nb, ax.var_floor)?;
             Some(Parts {
-                before: b.0,
-                var_before: b.1,
-                after: a.0,
-                var_after: a.1,
+                before: p.part(0, j, ax.var_floor)?,
+                after: p.part(j, nb, ax.var_floor)?,
             })
         })
         .collect();
@@ -223,7 +211,6 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
         block: j,
         stat,
         rel_change,
-        rel_sd,
         settled,
         parts,
     })
@@ -335,7 +322,7 @@ mod tests {
         };
         let c = scan(&[axis], &cfg()).unwrap();
         assert_eq!(c.block, 40);
-        assert!((c.rel_change * mean - 0.2).abs() < 0.01, "{c:?}");
+        assert!((c.rel_change.mean * mean - 0.2).abs() < 0.01, "{c:?}");
         assert!(c.stat > 100.0);
     }
 

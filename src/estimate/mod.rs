@@ -12,6 +12,8 @@ pub mod ekf;
 pub mod fuse;
 pub mod iv;
 pub mod ls;
+pub mod method_estimates;
+pub mod pooled_change;
 pub mod regression;
 pub mod segment_solve;
 pub mod segments;

@@ -15,13 +15,20 @@ use super::RatioEstimate;
 use super::axis_track::{AxisTrack, TrackConfig};
 use super::blocks::InstrumentModel;
 use super::change::{AxisBlocks, Candidate, ScanConfig, scan, threshold_for_rate};
+use super::fuse::Gaussian;
 use super::segment_solve::RunRatio;
 use crate::error::{EstimateError, Result};
 use crate::sample::{AxisSample, AxisView};
 use std::collections::VecDeque;
 
-/// LS `(ratio, variance)` and the paper IV of one axis over a segment.
-pub type OtherMethods = (Option<(f64, f64)>, Option<RunRatio>);
+/// The reference methods of one axis over a segment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OtherMethods {
+    /// LS: the ratio, 1/s, and its variance.
+    pub ls: Option<Gaussian>,
+    /// The paper IV (no constant term).
+    pub paper: Option<RunRatio>,
+}
 
 /// Settings of the segment estimator.
 #[derive(Debug, Clone, PartialEq)]
@@ -352,18 +359,20 @@ impl SegmentTracker {
         Ok(())
     }
 
-    /// LS (ratio, variance) and the paper IV per axis over the segment
-    /// (for summaries).
+    /// LS and the paper IV per axis over the segment (for summaries).
     pub fn other_methods(&self) -> Vec<OtherMethods> {
         self.axes
             .iter()
             .zip(&self.kappa)
             .map(|(t, k)| {
                 let enough = t.blocks().len() >= 2;
-                (
-                    enough.then(|| t.ls_ratio().ok()).flatten(),
-                    enough.then(|| t.paper_ratio(*k).ok()).flatten(),
-                )
+                OtherMethods {
+                    ls: enough
+                        .then(|| t.ls_ratio().ok())
+                        .flatten()
+                        .map(|(a, var)| Gaussian::new(a, var)),
+                    paper: enough.then(|| t.paper_ratio(*k).ok()).flatten(),
+                }
             })
             .collect()
     }

@@ -1,0 +1,20 @@
+//! The parts of the estimation pipeline (`crate::pipeline`), one job each:
+//!
+//! - [`change_decider`]: whether the mass changed, inside the flight or
+//!   between two flights, and which data LAND NOW is decided on; every
+//!   statistic with its equation;
+//! - [`mass_map`]: ratios to masses through the calibrated drag laws, the
+//!   fusion over axes and a change's variance;
+//! - [`history`]: the segments and changes flown so far;
+//! - [`record`]: the records they pass around (segments, changes, a
+//!   decision's output) and [`pipeline_config`]: the settings.
+//!
+//! None of them imports the pipeline; the pipeline re-exports the records
+//! and the settings, so `crate::pipeline::Segment` and the like still name
+//! them. Pure, like the estimators below them.
+
+pub mod change_decider;
+pub mod history;
+pub mod mass_map;
+pub mod pipeline_config;
+pub mod record;
