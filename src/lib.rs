@@ -4,7 +4,8 @@
 //!
 //! Layers, bottom up (nothing imports upward): [`model`], [`drag_law`],
 //! [`signal`], [`sample`] and [`error`]; the estimators in [`estimate`];
-//! the simulator [`sim`] and the Monte Carlo [`mc`].
+//! the pipeline's parts in [`decide`], which [`pipeline`] runs; the
+//! simulator [`sim`] and the Monte Carlo [`mc`].
 
 #![forbid(unsafe_code)]
 

@@ -5,7 +5,7 @@
 //! the segment's ratios ([`SegmentTracker::ratios`]) and for the most
 //! likely change in it ([`SegmentTracker::candidate`]); deciding whether
 //! that change is real and worth reporting needs the drag law and is the
-//! caller's ([`crate::pipeline`]). A change splits the segment at the
+//! caller's (`crate::decide::change_decider`). A change splits the segment at the
 //! change time ([`SegmentTracker::split`]): the new segment counts the
 //! post-change data at once. A gap or a landing starts a new flight
 //! ([`SegmentTracker::new_flight`]); the instrument models and the noise
