@@ -1,7 +1,11 @@
 //! The one typed configuration: defaults embedded in the binary
 //! (`config/massest.toml`), then a file, then `MASSEST__SECTION__KEY`
-//! environment variables. Unknown keys and out-of-range values are errors
-//! that name the key.
+//! environment variables. Unknown keys, out-of-range values and values
+//! that break a rule between keys are errors that name the key; the ranges
+//! and rules are declared once, in [`keys`], and checked there, so that a
+//! configuration that loads is one every command runs on.
+
+pub mod keys;
 
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -24,7 +28,21 @@ pub enum ConfigError {
         /// The value given.
         value: String,
         /// The valid range.
-        range: &'static str,
+        range: String,
+    },
+    /// A value breaks a rule tying it to other keys ([`keys::rules`]).
+    #[error("configuration key {key}: {value} must be >= {relation} ({limit}): {why}")]
+    Rule {
+        /// Dotted key name.
+        key: &'static str,
+        /// The value given.
+        value: String,
+        /// The limit in words.
+        relation: String,
+        /// The limit's value, with its unit.
+        limit: String,
+        /// Why the rule holds.
+        why: String,
     },
 }
 
@@ -349,232 +367,9 @@ impl Config {
         Ok(cfg)
     }
 
-    /// Checks every range; the error names the key.
+    /// Checks every range and every rule between keys ([`keys`]), and
+    /// the addresses; the error names the key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let d = &self.daemon;
-        let i = &self.input;
-        let checks: [(&'static str, f64, f64, f64, &'static str); 34] = [
-            (
-                "daemon.udp_drain_ms",
-                self.daemon.udp_drain_ms as f64,
-                1.0,
-                200.0,
-                "[1, 200]",
-            ),
-            (
-                "input.max_rate_hz",
-                i.max_rate_hz,
-                i.min_rate_hz,
-                10000.0,
-                "[min_rate_hz, 10000]",
-            ),
-            ("input.gap_periods", i.gap_periods, 2.0, 100.0, "[2, 100]"),
-            ("input.restart_s", i.restart_s, 0.01, 60.0, "[0.01, 60]"),
-            (
-                "input.bias_min_samples",
-                i.bias_min_samples as f64,
-                1.0,
-                1e5,
-                "[1, 100000]",
-            ),
-            (
-                "input.rate_window",
-                i.rate_window as f64,
-                3.0,
-                1001.0,
-                "[3, 1001]",
-            ),
-            (
-                "calibration.max_rel_sd",
-                self.calibration.max_rel_sd,
-                0.001,
-                1.0,
-                "[0.001, 1]",
-            ),
-            (
-                "alerts.land_hold_solves",
-                f64::from(self.alerts.land_hold_solves),
-                1.0,
-                10.0,
-                "[1, 10]",
-            ),
-            (
-                "alerts.land_repeat_s",
-                self.alerts.land_repeat_s,
-                1.0,
-                60.0,
-                "[1, 60]",
-            ),
-            (
-                "alerts.land_max_rel_sd",
-                self.alerts.land_max_rel_sd,
-                0.001,
-                1.0,
-                "[0.001, 1]",
-            ),
-            (
-                "daemon.component_id",
-                f64::from(d.component_id),
-                1.0,
-                255.0,
-                "1..255",
-            ),
-            ("daemon.no_imu_s", d.no_imu_s, 0.5, 60.0, "[0.5, 60]"),
-            (
-                "daemon.link_timeout_s",
-                d.link_timeout_s,
-                1.0,
-                60.0,
-                "[1, 60]",
-            ),
-            (
-                "daemon.imu_stream_hz",
-                d.imu_stream_hz,
-                10.0,
-                1000.0,
-                "[10, 1000]",
-            ),
-            (
-                "daemon.rc_stream_hz",
-                d.rc_stream_hz,
-                1.0,
-                100.0,
-                "[1, 100]",
-            ),
-            (
-                "daemon.queue_capacity",
-                d.queue_capacity as f64,
-                64.0,
-                1e6,
-                "[64, 1000000]",
-            ),
-            (
-                "daemon.log_interval_s",
-                d.log_interval_s,
-                5.0,
-                3600.0,
-                "[5, 3600]",
-            ),
-            (
-                "input.rc_roll_channel",
-                f64::from(self.input.rc_roll_channel),
-                1.0,
-                8.0,
-                "1..8",
-            ),
-            (
-                "input.imu_instance",
-                f64::from(self.input.imu_instance),
-                0.0,
-                7.0,
-                "0..7",
-            ),
-            (
-                "input.rc_pitch_channel",
-                f64::from(self.input.rc_pitch_channel),
-                1.0,
-                8.0,
-                "1..8",
-            ),
-            (
-                "input.rc_min_us",
-                f64::from(self.input.rc_min_us),
-                500.0,
-                2500.0,
-                "500..2500",
-            ),
-            (
-                "input.rc_max_us",
-                f64::from(self.input.rc_max_us),
-                f64::from(self.input.rc_min_us) + 100.0,
-                2500.0,
-                "rc_min_us + 100 .. 2500",
-            ),
-            (
-                "input.min_rate_hz",
-                self.input.min_rate_hz,
-                20.0,
-                2000.0,
-                "[20, 2000]",
-            ),
-            (
-                "estimator.min_segment_s",
-                self.estimator.min_segment_s,
-                5.0 * self.estimator.solve_every_s.max(1.0),
-                60.0,
-                "[5 solve_every_s (at least 5), 60]",
-            ),
-            (
-                "vehicle.reference_mass_kg",
-                self.vehicle.reference_mass_kg,
-                1e-6,
-                100.0,
-                "(0, 100]",
-            ),
-            (
-                "alerts.max_mass_kg",
-                self.alerts.max_mass_kg,
-                1e-6,
-                100.0,
-                "(0, 100]",
-            ),
-            (
-                "alerts.payload_step_kg",
-                self.alerts.payload_step_kg,
-                1e-6,
-                10.0,
-                "(0, 10]",
-            ),
-            (
-                "alerts.confidence",
-                self.alerts.confidence,
-                0.5,
-                0.999_999,
-                "[0.5, 0.999999]",
-            ),
-            (
-                "estimator.window_s",
-                self.estimator.window_s,
-                self.estimator.min_segment_s.max(10.0),
-                300.0,
-                "[max(10, min_segment_s), 300]",
-            ),
-            (
-                "estimator.solve_every_s",
-                self.estimator.solve_every_s,
-                0.5,
-                5.0,
-                "[0.5, 5]",
-            ),
-            (
-                "estimator.max_segment_s",
-                self.estimator.max_segment_s,
-                self.estimator.window_s.max(30.0),
-                3600.0,
-                "[max(30, window_s), 3600]",
-            ),
-            (
-                "estimator.hac_s",
-                self.estimator.hac_s,
-                0.0,
-                60.0,
-                "[0, 60]",
-            ),
-            (
-                "alerts.false_alarms_per_hour",
-                self.alerts.false_alarms_per_hour,
-                1e-6,
-                100.0,
-                "[1e-6, 100]",
-            ),
-            (
-                "estimator.ekf_q_a",
-                self.estimator.ekf_q_a,
-                0.0,
-                1e-2,
-                "[0, 1e-2]",
-            ),
-        ];
         for (key, addr) in std::iter::once(("link.connect", &self.link.connect))
             .chain(self.link.outputs.iter().map(|o| ("link.outputs", o)))
         {
@@ -582,7 +377,7 @@ impl Config {
                 return Err(ConfigError::Range {
                     key,
                     value: addr.clone(),
-                    range: "udpin:, udpout:, tcpin:, tcpout:HOST:PORT or serial:DEVICE:BAUD",
+                    range: "udpin:, udpout:, tcpin:, tcpout:HOST:PORT or serial:DEVICE:BAUD".into(),
                 });
             }
         }
@@ -590,26 +385,10 @@ impl Config {
             return Err(ConfigError::Range {
                 key: "signing.require_signed",
                 value: "true".into(),
-                range: "false unless signing.key_file is set",
+                range: "false unless signing.key_file is set".into(),
             });
         }
-        if crate::drag_law::check_gamma(self.estimator.drag_exponent).is_err() {
-            return Err(ConfigError::Range {
-                key: "estimator.drag_exponent",
-                value: self.estimator.drag_exponent.to_string(),
-                range: crate::drag_law::GAMMA_RANGE,
-            });
-        }
-        for (key, value, lo, hi, range) in checks {
-            if !(value.is_finite() && value >= lo && value <= hi) {
-                return Err(ConfigError::Range {
-                    key,
-                    value: value.to_string(),
-                    range,
-                });
-            }
-        }
-        Ok(())
+        keys::check(self)
     }
 }
 

@@ -193,11 +193,15 @@ fn check_flight(f: &ReferenceFlight) -> Result<()> {
 /// The drag exponents a law may have, as a range in words: below -1 the
 /// law is not a drag, at 1 the mass no longer follows from the ratio.
 pub const GAMMA_RANGE: &str = "[-1, 0.95)";
+/// The lowest drag exponent (included).
+pub const GAMMA_MIN: f64 = -1.0;
+/// The drag exponent's upper end (excluded).
+pub const GAMMA_END: f64 = 0.95;
 
 /// Checks a drag exponent against [`GAMMA_RANGE`] (the one check: the
 /// configuration, `simulate` and the fits all call it).
 pub fn check_gamma(gamma: f64) -> Result<()> {
-    if gamma.is_finite() && (-1.0..0.95).contains(&gamma) {
+    if gamma.is_finite() && (GAMMA_MIN..GAMMA_END).contains(&gamma) {
         Ok(())
     } else {
         Err(EstimateError::InvalidArgument(format!(

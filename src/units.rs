@@ -7,6 +7,11 @@
 /// Standard gravity, m/s^2.
 pub const G0: f64 = 9.80665;
 
+/// The heaviest vehicle massest accepts, kg: the one limit of the
+/// configuration's masses, the calibration command and the CLI's `--mass`
+/// and `--flight` (beyond it a number is a typo, not a multicopter).
+pub const MAX_MASS_KG: f64 = 100.0;
+
 /// An RC channel's PWM (us) to a stick in [-1.5, 1.5]: -1 at `lo`, +1 at `hi`.
 pub fn stick_of_pwm(pwm: f64, lo: f64, hi: f64) -> f64 {
     ((pwm - (lo + hi) / 2.0) / ((hi - lo) / 2.0)).clamp(-1.5, 1.5)

@@ -134,3 +134,41 @@ fn no_settings_struct_has_a_default_of_its_own() {
         }
     }
 }
+
+/// GIVEN the embedded file with one key just below the limit a rule sets
+/// it (where its range allows that value) WHEN parsed THEN refused,
+/// naming the key and the rule: a file that loads is one every command
+/// runs on.
+#[test]
+fn every_rule_broken_alone_is_refused_naming_the_key() {
+    use massest::config::keys;
+    let base = Config::embedded();
+    let mut checked = 0;
+    for r in keys::rules() {
+        let k = keys::key(r.key).unwrap();
+        let limit = (r.limit)(&base);
+        let below = if k.integer { limit - 1.0 } else { limit * 0.99 };
+        if !k.contains(below) {
+            continue;
+        }
+        let (section, key) = r.key.split_once('.').unwrap();
+        let v = if k.integer {
+            format!("{}", below as i64)
+        } else {
+            format!("{below:?}")
+        };
+        let e = Config::from_toml_str(&with_line(section, key, Some(&v)))
+            .expect_err(&format!(
+                "{} = {v} breaks {} >= {}",
+                r.key, r.key, r.relation
+            ))
+            .to_string();
+        assert!(
+            e.contains(r.key) && e.contains(&r.relation),
+            "{} = {v}: {e}",
+            r.key
+        );
+        checked += 1;
+    }
+    assert!(checked >= 4, "{checked}");
+}

@@ -3,6 +3,7 @@
 use super::{UsageError, settings};
 use anyhow::Context;
 use massest::calibrate::{CalibrateError, calibrate};
+use massest::units::MAX_MASS_KG;
 use std::io::BufReader;
 use std::path::PathBuf;
 
@@ -38,8 +39,11 @@ fn parse_flight(spec: &str) -> anyhow::Result<(PathBuf, f64)> {
     let kg: f64 = kg
         .parse()
         .map_err(|_| UsageError(format!("--flight {spec}: \"{kg}\" is not a mass in kg")))?;
-    if !(kg > 0.0 && kg <= 100.0) {
-        return Err(UsageError(format!("--flight {spec}: mass must be in (0, 100] kg")).into());
+    if !(kg > 0.0 && kg <= MAX_MASS_KG) {
+        return Err(UsageError(format!(
+            "--flight {spec}: mass must be in (0, {MAX_MASS_KG}] kg"
+        ))
+        .into());
     }
     Ok((PathBuf::from(file), kg))
 }

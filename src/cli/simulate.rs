@@ -5,6 +5,7 @@ use anyhow::Context;
 use massest::logs::simulated::{write_dataflash, write_ulog};
 use massest::mavlink::flight_log::{LogOptions, write_flight};
 use massest::sim::{Mismatch, PayloadStep, Scenario, simulate};
+use massest::units::MAX_MASS_KG;
 use serde_json::json;
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -77,8 +78,11 @@ fn usage(msg: String) -> anyhow::Error {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    if !(a.mass > 0.0 && a.mass <= 100.0) {
-        return Err(usage(format!("--mass {}: must be in (0, 100] kg", a.mass)));
+    if !(a.mass > 0.0 && a.mass <= MAX_MASS_KG) {
+        return Err(usage(format!(
+            "--mass {}: must be in (0, {MAX_MASS_KG}] kg",
+            a.mass
+        )));
     }
     if !(5.0..=3600.0).contains(&a.duration) {
         return Err(usage(format!(
@@ -113,7 +117,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let payload = match (a.payload_at, a.payload_kg) {
         (None, None) => None,
         (Some(at_s), Some(kg))
-            if (0.0..a.duration).contains(&at_s) && kg > -a.mass && kg.abs() <= 100.0 =>
+            if (0.0..a.duration).contains(&at_s) && kg > -a.mass && kg.abs() <= MAX_MASS_KG =>
         {
             Some(PayloadStep { at_s, kg })
         }

@@ -261,7 +261,7 @@ impl Session {
 
     async fn on_calibration_command(&mut self, kg: f64, trusted: bool) {
         // with a key configured, a calibration is never accepted unsigned
-        let ok = trusted && kg.is_finite() && (0.0..=100.0).contains(&kg);
+        let ok = trusted && kg.is_finite() && (0.0..=crate::units::MAX_MASS_KG).contains(&kg);
         if !trusted {
             tracing::warn!("unsigned calibration command refused");
         }

@@ -48,9 +48,13 @@ pub struct SegmentConfig {
 
 /// Blocks a change needs after and before it (a solve over fewer blocks
 /// right after a pass start is ill-conditioned: the initial-condition
-/// columns take most of its information).
-const MIN_AFTER: usize = 8;
+/// columns take most of its information). Public: the configuration's
+/// cross-key rules (`config::keys`) read them rather than retype them.
+pub const MIN_AFTER: usize = 8;
 const MIN_BEFORE: usize = 10;
+/// IMU samples a block holds at the least (the block statistics of fewer
+/// are dominated by the prefilter's start).
+pub const MIN_BLOCK_SAMPLES: usize = 10;
 /// Segments at least this long measure the noise scale `kappa`.
 const KAPPA_BLOCKS: usize = 20;
 /// Clean scans a measured noise scale waits for before it is used.
@@ -83,7 +87,7 @@ impl SegmentTracker {
     /// A tracker for `axes` axes.
     pub fn new(cfg: SegmentConfig, axes: usize) -> Result<Self> {
         let ok = cfg.ts > 0.0
-            && cfg.block_s >= 10.0 * cfg.ts
+            && cfg.block_s >= MIN_BLOCK_SAMPLES as f64 * cfg.ts
             && cfg.window_s >= cfg.block_s * (MIN_AFTER + 1) as f64
             && cfg.max_segment_s >= cfg.window_s
             && cfg.min_segment_s >= cfg.block_s * MIN_AFTER as f64
