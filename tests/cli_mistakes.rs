@@ -1,6 +1,10 @@
 //! A newcomer's mistakes at the command line (issue 10), each answered in
 //! words with the right exit status, and nothing overwritten.
 
+#[path = "support/daemon_log.rs"]
+mod daemon_log;
+
+use daemon_log::DaemonLog;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -35,18 +39,6 @@ fn simulate(out: &Path, extra: &[&str]) {
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
-}
-
-/// What the daemon wrote to standard error in its first `ms` of running.
-fn daemon_stderr(args: &[&str], ms: u64) -> String {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_massest"))
-        .args(args)
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(ms));
-    child.kill().unwrap();
-    err(&child.wait_with_output().unwrap())
 }
 
 /// A 455 g reference flight in `d` and its calibration: (log, calibration).
@@ -394,7 +386,15 @@ fn the_daemon_says_what_it_is_doing() {
         "--calibration",
         s(&cal),
     ];
-    let text = daemon_stderr(&run, 1500);
+    // the three lines it says before any vehicle is heard
+    let said = [
+        "configuration: the embedded defaults",
+        "no calibration yet: running uncalibrated",
+        "waiting for a vehicle heartbeat",
+    ];
+    let mut daemon = DaemonLog::start(&run, &[]);
+    daemon.until("its start-up lines", |t| said.iter().all(|l| t.contains(l)));
+    let text = daemon.kill();
     assert!(
         text.contains("configuration: the embedded defaults"),
         "{text}"
@@ -488,7 +488,10 @@ fn a_refused_link_is_said_once() {
     assert_eq!(last.matches("refused").count(), 1, "{last}");
 }
 
-/// An unwritable status file is warned about once, not every second.
+/// An unwritable status file is warned about once, not every second:
+/// counted after the first counters line (log_interval_s = 5 s), by when
+/// the daemon has tried to write the file (once a second) at least five
+/// times.
 #[test]
 fn an_unwritable_status_file_is_warned_once() {
     let run = [
@@ -498,7 +501,9 @@ fn an_unwritable_status_file_is_warned_once() {
         "--status-file",
         "/nonexistent-dir/status.json",
     ];
-    let text = daemon_stderr(&run, 3500);
+    let mut daemon = DaemonLog::start(&run, &[("MASSEST__DAEMON__LOG_INTERVAL_S", "5")]);
+    daemon.until("the first counters line", |t| t.contains("counters"));
+    let text = daemon.kill();
     assert_eq!(
         text.matches("/nonexistent-dir/status.json").count(),
         1,

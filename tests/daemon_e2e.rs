@@ -344,13 +344,14 @@ async fn tcp_link_with_a_mavlink1_vehicle_land_action_and_outputs() {
     config.alerts.land_action = massest::config::LandAction::Land;
     config.daemon.link_timeout_s = 1.0;
     config.link.outputs = vec![format!("udpout:{}", gcs.local_addr().unwrap())];
+    let status = dir.join("status.json");
     let mut h = Harness::start_with(
         config,
         LinkSpec::TcpIn(listener),
         addr,
         MavlinkVersion::V1,
         &dir.join("cal.json"),
-        None,
+        Some(status.clone()),
     )
     .await;
     calibrate_then_payload(&mut h).await;
@@ -376,8 +377,22 @@ async fn tcp_link_with_a_mavlink1_vehicle_land_action_and_outputs() {
             .count()
     };
     let before = requests(&h.log.lock().unwrap());
-    // the stimulus, not a synchronisation: silence longer than the link timeout
-    tokio::time::sleep(Duration::from_millis(1500)).await;
+    // silence (the test sends nothing) until the daemon's status file
+    // says the link is lost
+    let lost = async {
+        loop {
+            let t = std::fs::read_to_string(&status).unwrap_or_default();
+            if t.contains("\"link_up\": false") {
+                return;
+            }
+            // a pause between looks at the file (rewritten once a second),
+            // not a synchronisation: the file's word is
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    };
+    tokio::time::timeout(Duration::from_secs(30), lost)
+        .await
+        .expect("the daemon never said the link was lost");
     h.until("streams requested again", 30, move |l| requests(l) > before)
         .await;
     let report = h.stop().await;

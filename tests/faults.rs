@@ -15,7 +15,6 @@ use massest::replay::FlightSample;
 use massest::sim::{Scenario, simulate};
 use std::process::Command;
 use std::sync::Arc;
-use std::time::Duration;
 
 fn calibration(lambda_scale: f64) -> Calibration {
     let law = DragLaw::from_one(
@@ -61,9 +60,11 @@ fn child_writer_loop() {
         return;
     };
     let (a, b) = (calibration(1.0), calibration(1.1));
-    loop {
+    for n in 1u64.. {
         a.save(std::path::Path::new(&path)).unwrap();
         b.save(std::path::Path::new(&path)).unwrap();
+        // the parent kills after the n-th pair: its event, not a guess at time
+        println!("saved {n}");
     }
 }
 
@@ -85,12 +86,24 @@ fn sigkill_while_saving_leaves_old_or_new() {
                 "--test-threads=1",
             ])
             .env("MASSEST_FAULT_CHILD", &path)
-            .stdout(std::process::Stdio::null())
+            .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        // the kill point: a few milliseconds into the write loop, different each time
-        std::thread::sleep(Duration::from_micros(3000 + (i * 7919) % 20_000));
+        // the kill point: after the child said it saved 1 to 5 pairs (a
+        // different count each time); it goes on writing while the signal
+        // is on its way, so the kill lands anywhere in a later save
+        let pairs = 1 + i % 5;
+        let out = std::io::BufReader::new(child.stdout.take().unwrap());
+        let said = std::io::BufRead::lines(out)
+            .map_while(Result::ok)
+            .filter(|l| l.starts_with("saved "))
+            .take(pairs as usize)
+            .count();
+        assert_eq!(
+            said as u64, pairs,
+            "kill {i}: the child ended before saving"
+        );
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();
         let now = Calibration::load(&path).unwrap_or_else(|e| panic!("kill {i}: {e}"));

@@ -67,15 +67,16 @@ fn rel(a: f64, b: f64) -> f64 {
 #[test]
 fn real_ulogs_are_read_as_pyulog_reads_them_and_nothing_is_estimated() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real-ulog");
-    let Ok(counts) = std::fs::read_to_string(dir.join("pyulog_counts.json")) else {
-        eprintln!("skipped: {} is not there", dir.display());
-        return;
-    };
+    // the shared data is part of the test: missing, it is a failure, not a skip
+    let counts = std::fs::read_to_string(dir.join("pyulog_counts.json"))
+        .unwrap_or_else(|e| panic!("{}: {e} (the shared data must be there)", dir.display()));
     let expected: serde_json::Value = serde_json::from_str(&counts).unwrap();
     let cal = calibrate(&log(Fmt::Tlog, 0.455, 1, 30.0, None), 0.455);
     let mut checked = 0;
     for (name, exp) in expected.as_object().unwrap() {
-        let file = std::fs::File::open(dir.join(name)).unwrap();
+        let path = dir.join(name);
+        let file = std::fs::File::open(&path)
+            .unwrap_or_else(|e| panic!("{}: {e} (the shared data must be there)", path.display()));
         let s = replay(
             std::io::BufReader::new(file),
             name,

@@ -6,23 +6,32 @@
 use massest::mavlink::tlog::TlogReader;
 use std::path::PathBuf;
 
-fn shared_dir() -> Option<PathBuf> {
+/// The shared data directory: part of the test, so a missing one is a
+/// failure, not a skip.
+fn shared_dir() -> PathBuf {
     let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real-tlogs");
-    if d.is_dir() {
-        Some(d)
-    } else {
-        eprintln!("skipped: {} is not there", d.display());
-        None
-    }
+    assert!(
+        d.is_dir(),
+        "{} is not there (the shared data must be)",
+        d.display()
+    );
+    d
+}
+
+/// A log of the shared data, opened; missing, a failure naming it.
+fn open(dir: &std::path::Path, name: &str) -> std::fs::File {
+    let p = dir.join(name);
+    std::fs::File::open(&p)
+        .unwrap_or_else(|e| panic!("{}: {e} (the shared data must be there)", p.display()))
 }
 
 #[test]
 fn real_logs_are_read_as_pymavlink_reads_them() {
-    let Some(dir) = shared_dir() else { return };
+    let dir = shared_dir();
     let expected: serde_json::Value =
         serde_json::from_str(include_str!("data/real_tlogs_pymavlink.json")).unwrap();
     for (name, exp) in expected["logs"].as_object().unwrap() {
-        let file = std::fs::File::open(dir.join(name)).unwrap();
+        let file = open(&dir, name);
         let mut r = TlogReader::new(std::io::BufReader::new(file));
         let mut first = None;
         let mut last = 0;

@@ -118,6 +118,11 @@ async fn every_case_sent_as_datagrams_to_the_daemon() {
             for d in chunk {
                 let _ = out.send_to(d, addr).await;
             }
+            // pacing a real sender, not a synchronisation: a UDP link has no
+            // flow control, so what this test is about (bad data as a link
+            // delivers it) includes the rate; at ~40x real time the socket
+            // buffer never overflows. Nothing waits on it: the assertions
+            // read the daemon's own report and status after it stopped.
             tokio::time::sleep(Duration::from_millis(1)).await;
         }
         let _ = stop.send(());

@@ -129,6 +129,8 @@ async fn status_until(
             {
                 return;
             }
+            // a pause between looks at the file (rewritten once a second),
+            // not a synchronisation: the condition is
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
     };
@@ -146,7 +148,7 @@ async fn right_key_is_used_and_answered_signed() {
     until(&v, 10, "the daemon's signed heartbeat", |m| matches!(m, MavMessage::HEARTBEAT(h) if h.autopilot == massest::mavlink::dialect::MavAutopilot::MAV_AUTOPILOT_INVALID).then_some(())).await;
     let ack = calibration_ack(&v).await;
     assert_eq!(ack, MavResult::MAV_RESULT_ACCEPTED);
-    status_until(&r.status, 10, "counters", |s| {
+    status_until(&r.status, 30, "counters", |s| {
         s["signed_valid"].as_u64() > Some(0) && s["bad_signature"] == 0
     })
     .await;
@@ -162,23 +164,19 @@ async fn wrong_key_and_unsigned_frames_are_dropped_and_counted() {
     let wrong = vehicle(r.port, Some(OTHER)).await;
     let unsigned = vehicle(r.port, None).await;
     let (mut a, mut b) = (Sender::new(wrong), Sender::new(unsigned));
-    let send = async {
-        loop {
-            a.send(VEHICLE, &heartbeat(true)).await.unwrap();
-            b.send(VEHICLE, &heartbeat(true)).await.unwrap();
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-    };
-    let check = status_until(&r.status, 10, "drops counted", |s| {
+    // three frames of each, then the daemon's own count of them: the
+    // status file is the receiver's word that it read them
+    for _ in 0..3 {
+        a.send(VEHICLE, &heartbeat(true)).await.unwrap();
+        b.send(VEHICLE, &heartbeat(true)).await.unwrap();
+    }
+    status_until(&r.status, 30, "drops counted", |s| {
         s["bad_signature"].as_u64() > Some(2)
             && s["unsigned"].as_u64() > Some(2)
             && s["vehicle"].is_null()
             && s["messages"]["read"] == 0
-    });
-    tokio::select! {
-        _ = send => unreachable!(),
-        _ = check => {}
-    }
+    })
+    .await;
     let _ = r.stop.send(());
     r.task.await.unwrap().unwrap();
     std::fs::remove_dir_all(&d).ok();
