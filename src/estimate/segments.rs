@@ -235,10 +235,12 @@ impl SegmentTracker {
 
     /// Learns from the segment's ratios: the ratio for the next
     /// prefilter, and the noise scale `kappa` of the model-based variance,
-    /// the mean of the block sandwich and the empirical variance over the
-    /// white-noise one, on a segment of at least 20 blocks. (Their larger,
-    /// noisier, left 3 of 20 +55 g pick-ups unreported against 2 with the
-    /// mean, with no false alarm either way on the mismatch vehicle.)
+    /// the larger of the block sandwich and the empirical variance over
+    /// the white-noise one, on a segment of at least 20 blocks. The
+    /// larger, not their mean: on the mismatch vehicle each alone states
+    /// too small a spread of the ratio (sd of error / sd 1.08 with the
+    /// sandwich, 1.39 with the empirical variance, 1.03 with the stated
+    /// largest; `examples/sd_check.rs --components`, docs/results.md).
     ///
     /// A change inside the segment inflates that scale fourfold, and with
     /// it the variance the scan tests against; and the scan cannot see a
