@@ -7,10 +7,10 @@
 
 use crate::driver::Input;
 use crate::gate::{Gate, GateConfig, Gated, Rejects};
+use crate::logs::tlog::TlogReader;
 use crate::logs::{LogFormat, RecordStats, SNIFF_BYTES, dataflash, ulog};
 use crate::mavlink::decode::{DecodeCounters, Decoder, DecoderConfig, Event, VehicleId};
 use crate::mavlink::dialect::MavMessage;
-use crate::mavlink::tlog::TlogReader;
 use crate::sample::AxisSample;
 use serde::Serialize;
 use std::io::{self, Read};

@@ -3,7 +3,7 @@
 //! exactly as pymavlink reads them: the same frame count and per-type
 //! counts (tests/data/real_tlogs_pymavlink.json, made with pymavlink).
 
-use massest::mavlink::tlog::TlogReader;
+use massest::logs::tlog::TlogReader;
 use std::path::PathBuf;
 
 fn shared_dir() -> Option<PathBuf> {

@@ -3,7 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use massest::mavlink::tlog::TlogReader;
+use massest::logs::tlog::TlogReader;
 
 fuzz_target!(|data: &[u8]| {
     let mut r = TlogReader::new(data);

@@ -1,10 +1,11 @@
 //! The logs massest reads, recognised by their content: MAVLink telemetry
-//! logs (`.tlog`, [`crate::mavlink::tlog`]), PX4 ULog ([`ulog`]) and
+//! logs (`.tlog`, [`tlog`]), PX4 ULog ([`ulog`]) and
 //! ArduPilot DataFlash ([`dataflash`]). Each reader counts what it saw in
 //! one [`RecordStats`], so a summary reads alike whatever the format.
 
 pub mod dataflash;
 pub mod simulated;
+pub mod tlog;
 pub mod ulog;
 pub mod window;
 

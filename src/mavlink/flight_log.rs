@@ -12,7 +12,7 @@ use super::dialect::{
     ATTITUDE_DATA, HEARTBEAT_DATA, MavAutopilot, MavMessage, MavModeFlag, MavState, MavType,
     RAW_IMU_DATA, RC_CHANNELS_DATA,
 };
-use super::tlog::TlogWriter;
+use crate::logs::tlog::TlogWriter;
 use crate::sim::{Flight, Scenario};
 use ::mavlink::MavlinkVersion;
 use rand::SeedableRng;
@@ -216,7 +216,7 @@ pub fn is_armed(h: &HEARTBEAT_DATA) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mavlink::tlog::TlogReader;
+    use crate::logs::tlog::TlogReader;
     use crate::sim::simulate;
 
     #[test]

@@ -13,10 +13,10 @@
 //! CRC checks (with a known message id), whether or not the typed payload
 //! decodes.
 
-use super::dialect::MavMessage;
-use super::frame::{Catalogue, Invalid, Parse, parse};
 use crate::logs::Resync;
 use crate::logs::window::Window;
+use crate::mavlink::dialect::MavMessage;
+use crate::mavlink::frame::{Catalogue, Invalid, Parse, parse};
 use ::mavlink::{MavHeader, MavlinkVersion};
 use std::io::{self, Read, Write};
 
