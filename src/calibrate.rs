@@ -1,20 +1,20 @@
-//! Calibration from flights of known mass.
+//! Calibration from flights of known mass: the capture of a flight's
+//! gated samples and the fit of the drag laws. Below the estimator driver,
+//! which captures the daemon's calibration flights with it; reading logs
+//! to calibrate from is [`crate::calibrate_logs`], beside replay.
 //!
-//! Each flight is read through the same path as a replay; every in-flight
-//! segment long enough is estimated with the pipeline's IV, per axis, and
-//! the segments are fused by their variances. One mass gives `lambda` per
-//! axis at the configured exponent; two or more different masses also fit
-//! the exponent (unless it is given).
+//! Every in-flight segment long enough is estimated with the pipeline's
+//! IV, per axis, and the segments are fused by their variances. One mass
+//! gives `lambda` per axis at the configured exponent; two or more
+//! different masses also fit the exponent (unless it is given).
 
 use crate::calibration::{AXES, AxisCalibration, Calibration, FORMAT, Source, VERSION};
 use crate::drag_law::{DragLaw, ReferenceFlight};
-use crate::driver::{Driver, DriverConfig, Input};
 use crate::estimate::fuse::{Gaussian, fuse};
 use crate::estimate::iv::{self, IvOptions};
-use crate::ingest::{FlightSample, ReaderConfig, read_log};
-use crate::sample::AxisSeries;
+use crate::ingest::ReaderConfig;
+use crate::sample::{AxisSeries, FlightSample};
 use std::collections::BTreeMap;
-use std::io::Read;
 use thiserror::Error;
 
 /// Fitting the drag exponent needs masses this far apart (heaviest over
@@ -163,64 +163,6 @@ pub struct FlightRatios {
     rate_hz: f64,
 }
 
-/// One log's capture: the driver fed with the log, the whole file a
-/// calibration flight at `mass`.
-fn flight_ratios<R: Read>(
-    file: &str,
-    mass: f64,
-    r: R,
-    cfg: &CalibrateConfig,
-    driver: &DriverConfig,
-) -> Result<FlightRatios, CalibrateError> {
-    let mut d = Driver::new(driver.clone(), None);
-    d.feed(Input::CalibrationStart {
-        mass_kg: mass,
-        until_disarmed: false,
-    });
-    // log time minus sensor time, to name a change in log time
-    let mut to_log = 0.0;
-    let stats = read_log(r, &cfg.reader, |input| {
-        if let Input::Sample(s) = &input {
-            to_log = s.t_s - s.sensor_s;
-        }
-        d.feed(input);
-    })
-    .map_err(|source| CalibrateError::Io {
-        file: file.into(),
-        source,
-    })?;
-    // the driver ran the segment estimator over the flight: a calibration
-    // flight must keep one mass
-    if let Some(c) = d.pipeline().and_then(|p| p.changes().first()) {
-        return Err(CalibrateError::Unusable {
-            file: file.into(),
-            reason: format!(
-                "the mass changes at {:.1} s of the log (the drag-to-mass ratio by {:+.0} %): a calibration flight must keep one known mass; cut the log before the change or fly it again",
-                c.t_s + to_log,
-                100.0 * c.rel_change
-            ),
-        });
-    }
-    let capture = d.take_capture().unwrap_or_else(|| Capture::new(mass));
-    if capture.samples() == 0 {
-        let reason = match stats.imu_rate_hz {
-            None => "no IMU stream from the vehicle".to_string(),
-            Some(hz) if hz < cfg.reader.min_rate_hz => {
-                format!(
-                    "IMU at {hz:.1} Hz: too slow to estimate (needs {:.0} Hz)",
-                    cfg.reader.min_rate_hz
-                )
-            }
-            Some(_) => "no armed flight with a pilot reference".to_string(),
-        };
-        return Err(CalibrateError::Unusable {
-            file: file.into(),
-            reason,
-        });
-    }
-    capture.ratios(file, cfg)
-}
-
 /// A calibration from one flight's gated samples at a known mass (a
 /// simulated flight, or samples a caller gated itself): the same capture
 /// and fit as a calibration flight.
@@ -236,21 +178,6 @@ pub fn calibrate_samples(
         c.push(&s);
     }
     from_ratios(vec![c.ratios(label, cfg)?], cfg, now_unix_s)
-}
-
-/// Makes a calibration from `(file name, known mass kg, reader)` flights,
-/// each read through the driver as a replay reads it.
-pub fn calibrate<R: Read>(
-    flights: Vec<(String, f64, R)>,
-    cfg: &CalibrateConfig,
-    driver: &DriverConfig,
-    now_unix_s: u64,
-) -> Result<Calibration, CalibrateError> {
-    let mut ratios = Vec::new();
-    for (file, mass, r) in flights {
-        ratios.push(flight_ratios(&file, mass, r, cfg, driver)?);
-    }
-    from_ratios(ratios, cfg, now_unix_s)
 }
 
 /// The laws from the flights' ratios (one or more flights).

@@ -13,34 +13,12 @@ use crate::calibrate::{CalibrateConfig, Capture, from_ratios};
 use crate::calibration::Calibration;
 use crate::detect::Severity;
 use crate::drag_law::DragLaw;
-use crate::ingest::FlightSample;
 use crate::pipeline::{Output, Pipeline, PipelineConfig};
+use crate::sample::{FlightSample, Input};
 
 /// A measured IMU period that differs from the pipeline's by more than
 /// this (relative) ends the segment and rebuilds the pipeline at it.
 const PERIOD_TOLERANCE: f64 = 0.01;
-
-/// What the driver is fed, in time order.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Input {
-    /// A gated flight sample (its `sensor_s` is the pipeline's clock).
-    Sample(FlightSample),
-    /// The vehicle disarmed at `unix_s` (wall or log time): a flight ended.
-    Disarmed {
-        /// Seconds since the Unix epoch.
-        unix_s: u64,
-    },
-    /// The coming flight is a calibration flight at `mass_kg`.
-    CalibrationStart {
-        /// The known mass, kg.
-        mass_kg: f64,
-        /// The capture ends (and is calibrated) at the next disarm; false
-        /// keeps capturing until [`Driver::take_capture`] (a whole log).
-        until_disarmed: bool,
-    },
-    /// The announced calibration flight is off.
-    CalibrationCancel,
-}
 
 /// What the driver gives.
 #[derive(Debug, Clone, PartialEq)]

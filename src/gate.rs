@@ -8,7 +8,7 @@
 //! which the estimators never bridge. The sample rate is measured (median
 //! of recent intervals), never assumed.
 
-use crate::sample::AxisSample;
+use crate::sample::{AxisSample, Fill};
 use serde::Serialize;
 
 /// One IMU sample in SI units on FRD body axes.
@@ -59,17 +59,6 @@ pub struct Rejects {
     /// The sensor's clock went back by more than `restart_s` (a reboot or a
     /// wrap): a new segment starts (the sample is used).
     pub clock_restart: u64,
-}
-
-/// Missing samples to fill before a sample: the estimators assume a
-/// uniform grid, so a short hole (a lost or rejected sample) is filled by
-/// linear interpolation from the last good sample; a long one is a gap.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Fill {
-    /// The last good sample before the hole.
-    pub from: [AxisSample; 2],
-    /// How many samples are missing.
-    pub missing: u32,
 }
 
 /// What the gate did with a sample.

@@ -5,13 +5,12 @@
 //! DataFlash log, told apart by content, each format's records mapped by
 //! its decoder onto the same events, which then take the one path.
 
-use crate::driver::Input;
 use crate::gate::{Gate, GateConfig, Gated, Rejects};
 use crate::logs::tlog::TlogReader;
 use crate::logs::{LogFormat, RecordStats, SNIFF_BYTES, dataflash, ulog};
 use crate::mavlink::decode::{DecodeCounters, Decoder, DecoderConfig, Event, VehicleId};
 use crate::mavlink::dialect::MavMessage;
-use crate::sample::AxisSample;
+use crate::sample::{FlightSample, Input};
 use serde::Serialize;
 use std::io::{self, Read};
 
@@ -26,56 +25,6 @@ pub struct ReaderConfig {
     pub min_rate_hz: f64,
     /// Above this IMU rate nothing is estimated (a broken clock), Hz.
     pub max_rate_hz: f64,
-}
-
-/// One gated flight sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FlightSample {
-    /// The caller's clock (log time in a replay), s.
-    pub t_s: f64,
-    /// The IMU's own clock, s since its first sample: the pipeline's time,
-    /// so that a replay and a live link (at any speed) decide alike.
-    pub sensor_s: f64,
-    /// Measured IMU period, s.
-    pub period_s: f64,
-    /// Roll and pitch axes.
-    pub axes: [AxisSample; 2],
-    /// The data before is another segment.
-    pub new_segment: bool,
-    /// Samples missing just before this one (see [`crate::gate::Fill`]).
-    pub fill: Option<crate::gate::Fill>,
-}
-
-impl FlightSample {
-    /// The interpolated samples of a short hole before this one, then this
-    /// one: what every consumer feeds on, so the grid stays uniform.
-    pub fn with_fill(&self) -> impl Iterator<Item = FlightSample> + '_ {
-        let n = self.fill.map_or(0, |f| f.missing);
-        (1..=n)
-            .map(move |k| {
-                let f = self.fill.expect("n > 0 only with a fill");
-                let w = f64::from(k) / f64::from(n + 1);
-                let lerp = |a: &AxisSample, b: &AxisSample| AxisSample {
-                    gyro: a.gyro + w * (b.gyro - a.gyro),
-                    accel: a.accel + w * (b.accel - a.accel),
-                    reference: a.reference + w * (b.reference - a.reference),
-                };
-                FlightSample {
-                    sensor_s: self.sensor_s - f64::from(n + 1 - k) * self.period_s,
-                    axes: [
-                        lerp(&f.from[0], &self.axes[0]),
-                        lerp(&f.from[1], &self.axes[1]),
-                    ],
-                    new_segment: false,
-                    fill: None,
-                    ..*self
-                }
-            })
-            .chain(std::iter::once(FlightSample {
-                fill: None,
-                ..*self
-            }))
-    }
 }
 
 /// What one message meant.

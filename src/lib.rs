@@ -2,13 +2,20 @@
 //! the pilot's commands, after Ho, Linder, Hendeby and Enqvist, "Mass
 //! estimation of a quadcopter using IMU data", ICUAS 2017.
 //!
-//! Layers, bottom up (nothing imports upward): [`model`], [`drag_law`],
-//! [`signal`], [`sample`] and [`error`]; the estimators in [`estimate`];
-//! the simulator [`sim`] and the Monte Carlo [`mc`].
+//! Layers, bottom up (nothing imports upward, no two files import each
+//! other): [`error`], [`units`], [`model`], [`drag_law`], [`signal`] and
+//! [`sample`]; the estimators in [`estimate`]; the simulator [`sim`] and
+//! the Monte Carlo [`mc`]. Above them the data path: [`config`], [`gate`],
+//! [`detect`] and [`pipeline`]; the readers [`mavlink`], [`logs`] and
+//! [`ingest`]; the capture and fit of calibration flights [`calibrate`];
+//! the one estimator [`driver`]. At the top what feeds the driver:
+//! [`replay`] and [`calibrate_logs`]; [`settings`], which maps the
+//! configuration onto all of them; the service [`daemon`] and [`demo`].
 
 #![forbid(unsafe_code)]
 
 pub mod calibrate;
+pub mod calibrate_logs;
 pub mod calibration;
 pub mod config;
 pub mod daemon;

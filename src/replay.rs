@@ -6,11 +6,12 @@
 
 use crate::calibration::{AXES, Calibration};
 use crate::detect::{Alert, Severity};
-use crate::driver::{Driver, DriverConfig, Event, Input};
+use crate::driver::{Driver, DriverConfig, Event};
 use crate::estimate::Method;
-pub use crate::ingest::{FlightSample, Ingest, Ingested, LogStats, ReaderConfig, read_log};
+pub use crate::ingest::{Ingest, Ingested, LogStats, ReaderConfig, read_log};
 use crate::logs::LogFormat;
 use crate::pipeline::{Output, Pipeline};
+use crate::sample::Input;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{self, Read};

@@ -1,4 +1,7 @@
-//! The data one estimator axis works on.
+//! The data the estimators work on: one axis's samples and series, and
+//! the gated flight sample and control inputs the estimator driver is fed.
+//! Plain data, so that the simulator, the ingest and the daemon share it
+//! without importing one another.
 //!
 //! Everything the estimators see is in SI units and in the paper's sign
 //! convention: `gyro` is the body rate that drives the axis (rad/s), `accel`
@@ -17,6 +20,89 @@ pub struct AxisSample {
     pub accel: f64,
     /// Pilot reference, rad or normalised stick.
     pub reference: f64,
+}
+
+/// Missing samples to fill before a sample: the estimators assume a
+/// uniform grid, so a short hole (a lost or rejected sample) is filled by
+/// linear interpolation from the last good sample; a long one is a gap.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fill {
+    /// The last good sample before the hole.
+    pub from: [AxisSample; 2],
+    /// How many samples are missing.
+    pub missing: u32,
+}
+
+/// One gated flight sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlightSample {
+    /// The caller's clock (log time in a replay), s.
+    pub t_s: f64,
+    /// The IMU's own clock, s since its first sample: the pipeline's time,
+    /// so that a replay and a live link (at any speed) decide alike.
+    pub sensor_s: f64,
+    /// Measured IMU period, s.
+    pub period_s: f64,
+    /// Roll and pitch axes.
+    pub axes: [AxisSample; 2],
+    /// The data before is another segment.
+    pub new_segment: bool,
+    /// Samples missing just before this one (see [`Fill`]).
+    pub fill: Option<Fill>,
+}
+
+impl FlightSample {
+    /// The interpolated samples of a short hole before this one, then this
+    /// one: what every consumer feeds on, so the grid stays uniform.
+    pub fn with_fill(&self) -> impl Iterator<Item = FlightSample> + '_ {
+        let n = self.fill.map_or(0, |f| f.missing);
+        (1..=n)
+            .map(move |k| {
+                let f = self.fill.expect("n > 0 only with a fill");
+                let w = f64::from(k) / f64::from(n + 1);
+                let lerp = |a: &AxisSample, b: &AxisSample| AxisSample {
+                    gyro: a.gyro + w * (b.gyro - a.gyro),
+                    accel: a.accel + w * (b.accel - a.accel),
+                    reference: a.reference + w * (b.reference - a.reference),
+                };
+                FlightSample {
+                    sensor_s: self.sensor_s - f64::from(n + 1 - k) * self.period_s,
+                    axes: [
+                        lerp(&f.from[0], &self.axes[0]),
+                        lerp(&f.from[1], &self.axes[1]),
+                    ],
+                    new_segment: false,
+                    fill: None,
+                    ..*self
+                }
+            })
+            .chain(std::iter::once(FlightSample {
+                fill: None,
+                ..*self
+            }))
+    }
+}
+
+/// What the driver is fed, in time order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Input {
+    /// A gated flight sample (its `sensor_s` is the pipeline's clock).
+    Sample(FlightSample),
+    /// The vehicle disarmed at `unix_s` (wall or log time): a flight ended.
+    Disarmed {
+        /// Seconds since the Unix epoch.
+        unix_s: u64,
+    },
+    /// The coming flight is a calibration flight at `mass_kg`.
+    CalibrationStart {
+        /// The known mass, kg.
+        mass_kg: f64,
+        /// The capture ends (and is calibrated) at the next disarm; false
+        /// keeps capturing until [`crate::driver::Driver::take_capture`] (a whole log).
+        until_disarmed: bool,
+    },
+    /// The announced calibration flight is off.
+    CalibrationCancel,
 }
 
 /// One axis of a flight, uniformly sampled.

@@ -48,7 +48,7 @@ fn calibrate(
     cfg: &CalibrateConfig,
     now: u64,
 ) -> Result<Calibration, massest::calibrate::CalibrateError> {
-    massest::calibrate::calibrate(flights, cfg, &settings::driver(&settings::defaults()), now)
+    massest::calibrate_logs::calibrate(flights, cfg, &settings::driver(&settings::defaults()), now)
 }
 
 fn run(bytes: &[u8], cal: Option<&Calibration>) -> Summary {

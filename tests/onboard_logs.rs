@@ -51,7 +51,7 @@ fn run(bytes: &[u8], cal: Option<&Calibration>) -> Summary {
 
 fn calibrate(bytes: &[u8], mass: f64) -> Calibration {
     let d = settings::defaults();
-    massest::calibrate::calibrate(
+    massest::calibrate_logs::calibrate(
         vec![("ref".to_string(), mass, bytes)],
         &settings::calibrate(&d, None),
         &settings::driver(&d),

@@ -5,7 +5,7 @@
 
 mod support;
 
-use massest::calibrate::calibrate;
+use massest::calibrate_logs::calibrate;
 use massest::calibration::Calibration;
 use massest::config::Config;
 use massest::daemon::{DaemonOptions, link::LinkSpec, run};

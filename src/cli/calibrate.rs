@@ -2,7 +2,8 @@
 
 use super::{UsageError, settings};
 use anyhow::Context;
-use massest::calibrate::{CalibrateError, calibrate};
+use massest::calibrate::CalibrateError;
+use massest::calibrate_logs::calibrate;
 use std::io::BufReader;
 use std::path::PathBuf;
 

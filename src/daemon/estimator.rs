@@ -6,8 +6,9 @@
 use super::mailbox::{Mailbox, Work};
 use crate::calibration::Calibration;
 use crate::detect::Severity;
-use crate::driver::{Driver, DriverConfig, Event, Input};
+use crate::driver::{Driver, DriverConfig, Event};
 use crate::pipeline::Output;
+use crate::sample::Input;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};

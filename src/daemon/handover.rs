@@ -6,8 +6,7 @@
 
 use super::estimator::NextDecision;
 use super::mailbox::{Mailbox, Timed};
-use crate::driver::Input;
-use crate::ingest::FlightSample;
+use crate::sample::{FlightSample, Input};
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::time::Instant;

@@ -10,6 +10,7 @@
 //! client at a time and listens again when it leaves; `tcpout` and `serial`
 //! reconnect with a back-off.
 
+use super::received::Received;
 use super::udp::UdpLink;
 use crate::mavlink::dialect::MavMessage;
 use ::mavlink::error::MessageReadError;
@@ -145,16 +146,6 @@ impl Link {
             .connect_async::<MavMessage>()
             .await
     }
-}
-
-/// What one receive call gave.
-pub enum Received {
-    /// A frame whose CRC checked (its signature is not checked yet).
-    Frame(Box<::mavlink::MAVLinkMessageRaw>),
-    /// A frame that did not parse (counted, the link goes on).
-    Bad,
-    /// The link ended.
-    Closed(io::Error),
 }
 
 /// One receive, classified.

@@ -6,8 +6,7 @@
 //! stop) are never dropped: a calibration flight announced under load is
 //! still captured.
 
-use crate::driver::Input;
-use crate::ingest::FlightSample;
+use crate::sample::{FlightSample, Input};
 use std::collections::VecDeque;
 use std::sync::{Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};

@@ -19,6 +19,8 @@ pub mod handover;
 pub mod link;
 pub mod mailbox;
 pub mod publisher;
+pub mod received;
+mod report;
 mod session;
 pub mod signing;
 pub mod status;
@@ -34,6 +36,7 @@ use estimator::{EstimatorSetup, NextDecision};
 use link::{Link, LinkSpec};
 use mailbox::Mailbox;
 use publisher::Publisher;
+pub use report::Report;
 use session::{Ended, Session};
 use signing::Signer;
 use status::{Status, StatusFile};
@@ -86,19 +89,6 @@ pub struct DaemonOptions {
     pub calibration_path: Option<PathBuf>,
     /// Tell systemd about readiness and the watchdog.
     pub notify_systemd: bool,
-}
-
-/// Counters at the end.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Report {
-    /// Frames received.
-    pub messages: u64,
-    /// Flight samples handed to the estimator.
-    pub samples: u64,
-    /// Samples the queue dropped.
-    pub queue_drops: u64,
-    /// Alerts published.
-    pub alerts: u64,
 }
 
 /// Runs the daemon until `shutdown` resolves.

@@ -5,18 +5,18 @@
 //! one job: [`VehicleState`], [`Publisher`], [`Status`] and the
 //! [`Handover`] to the estimator.
 
-use super::Report;
 use super::estimator::EstimatorEvent;
 use super::handover::Handover;
-use super::link::{self, Received, VehicleLink};
+use super::link::{self, VehicleLink};
 use super::publisher::Publisher;
+use super::received::Received;
+use super::report::Report;
 use super::signing::Verdict;
 use super::status::{Status, StatusFile};
 use super::udp;
 use super::vehicle::VehicleState;
 use crate::config::{Config, ImuSource, LandAction};
 use crate::detect::Severity;
-use crate::driver::Input;
 use crate::ingest::{Ingest, Ingested};
 use crate::mavlink::dialect::{
     HIGHRES_IMU_DATA, MavCmd, MavMessage, MavResult, RAW_IMU_DATA, RC_CHANNELS_DATA,
@@ -24,6 +24,7 @@ use crate::mavlink::dialect::{
 };
 use crate::mavlink::encode;
 use crate::pipeline::Output;
+use crate::sample::Input;
 use ::mavlink::MessageData;
 use std::future::Future;
 use std::time::Duration;

@@ -17,7 +17,7 @@
 //! `udpin` answers the last peer it heard from and sends nothing before it
 //! heard one (as the crate's server mode); `udpout` sends to its address.
 
-use super::link::Received;
+use super::received::Received;
 use crate::mavlink::dialect::MavMessage;
 use ::mavlink::error::MessageReadError;
 use ::mavlink::{MAVLinkMessageRaw, MAVLinkV2MessageRaw, MavHeader, MavlinkReader};

@@ -36,15 +36,14 @@
 
 use super::RatioEstimate;
 use super::regression::{Columns, T0, ratio_from_fit};
+use super::robust_iv::instrumental_variables_robust;
 use crate::error::{EstimateError, Result};
 use crate::model::LateralModel;
 use crate::sample::AxisView;
 use crate::signal::ar::fit_ar;
 use crate::signal::filter::{Filter, poly_mul};
 use crate::signal::obf::{basis_signals, poles_from_time_constants};
-use crate::signal::solve::{
-    LinearFit, instrumental_variables, instrumental_variables_robust, least_squares_many,
-};
+use crate::signal::solve::{LinearFit, instrumental_variables, least_squares_many};
 
 /// The prefilter of the filtered passes.
 #[derive(Debug, Clone, PartialEq)]

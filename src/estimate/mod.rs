@@ -13,6 +13,7 @@ pub mod fuse;
 pub mod iv;
 pub mod ls;
 pub mod regression;
+pub mod robust_iv;
 pub mod segment_solve;
 pub mod segments;
 

@@ -95,7 +95,7 @@ fn gram(a: &[&[f64]], sa: &[f64], b: &[&[f64]], sb: &[f64]) -> DMatrix<f64> {
 }
 
 /// The equilibrated Gram matrix of one set of columns, upper half computed.
-fn sym_gram(a: &[&[f64]], s: &[f64]) -> DMatrix<f64> {
+pub(crate) fn sym_gram(a: &[&[f64]], s: &[f64]) -> DMatrix<f64> {
     let k = a.len();
     let mut g = DMatrix::zeros(k, k);
     for i in 0..k {
@@ -158,19 +158,23 @@ pub fn least_squares_many(cols: &[&[f64]], targets: &[&[f64]]) -> Result<Vec<Lin
         .collect()
 }
 
-/// The moments an IV solve and its covariance share.
-struct IvMoments {
-    sz: Vec<f64>,
-    sx: Vec<f64>,
+/// The moments an IV solve and its covariance share (a covariance that
+/// does not assume a white equation error is built from them).
+pub(crate) struct IvMoments {
+    /// Norms of the instruments (the equilibration).
+    pub(crate) sz: Vec<f64>,
+    /// Norms of the regressors.
+    pub(crate) sx: Vec<f64>,
     /// `Q = (Z'Z)^-1`, equilibrated.
-    q: DMatrix<f64>,
+    pub(crate) q: DMatrix<f64>,
     /// `Z'X`, equilibrated.
-    rzx: DMatrix<f64>,
+    pub(crate) rzx: DMatrix<f64>,
     /// `(X'Z Q Z'X)^-1`, equilibrated.
-    bread: DMatrix<f64>,
+    pub(crate) bread: DMatrix<f64>,
 }
 
-fn iv_solve(
+/// Extended IV with the moments its covariance came from.
+pub(crate) fn iv_solve(
     instruments: &[&[f64]],
     cols: &[&[f64]],
     target: &[f64],
@@ -234,49 +238,7 @@ pub fn instrumental_variables(
     iv_solve(instruments, cols, target).map(|(fit, _)| fit)
 }
 
-/// Extended IV as [`instrumental_variables`], with the covariance from a
-/// sandwich that does not assume a white equation error: the residual is
-/// modelled as AR(`ar_order`), `eps = w / D(q)`, so that
-/// `sum z(t) eps(t) = sum w(t) z~(t)` with `z~` the instruments filtered
-/// backwards in time by `1 / D`, and `Var = sigma_w^2 Z~'Z~`.
-pub fn instrumental_variables_robust(
-    instruments: &[&[f64]],
-    cols: &[&[f64]],
-    target: &[f64],
-    ar_order: usize,
-) -> Result<LinearFit> {
-    let (mut fit, m) = iv_solve(instruments, cols, target)?;
-    let mut eps = target.to_vec();
-    for (c, k) in cols.iter().zip(fit.coef.iter()) {
-        for (e, v) in eps.iter_mut().zip(c.iter()) {
-            *e -= k * v;
-        }
-    }
-    let (d, sigma2) = crate::signal::ar::fit_ar(&eps, ar_order)?;
-    let inv_d = crate::signal::filter::Filter::all_pole(&d);
-    let tilde: Vec<Vec<f64>> = instruments
-        .iter()
-        .zip(&m.sz)
-        .map(|(z, s)| {
-            let rev: Vec<f64> = z.iter().rev().map(|v| v / s).collect();
-            let mut f = inv_d.apply(&rev);
-            f.reverse();
-            f
-        })
-        .collect();
-    let views: Vec<&[f64]> = tilde.iter().map(|v| v.as_slice()).collect();
-    let ones = vec![1.0; views.len()];
-    let meat = sym_gram(&views, &ones) * sigma2;
-    let half = &m.bread * m.rzx.transpose() * &m.q;
-    let cov_s = &half * meat * half.transpose();
-    fit.cov = DMatrix::from_fn(cols.len(), cols.len(), |i, j| {
-        cov_s[(i, j)] / (m.sx[i] * m.sx[j])
-    });
-    fit.residual_var = sigma2;
-    finite(fit)
-}
-
-fn finite(fit: LinearFit) -> Result<LinearFit> {
+pub(crate) fn finite(fit: LinearFit) -> Result<LinearFit> {
     if fit.coef.iter().chain(fit.cov.iter()).all(|v| v.is_finite()) && fit.residual_var.is_finite()
     {
         Ok(fit)

@@ -201,10 +201,10 @@ pub struct Flight {
 }
 
 impl Flight {
-    /// The flight as the gate would pass it: one [`FlightSample`] per
+    /// The flight as the gate would pass it: one [`FlightSample`](crate::sample::FlightSample) per
     /// sample on the flight's own clock (both axes; a roll-only flight has
     /// a still pitch axis), the first starting a segment.
-    pub fn samples(&self) -> Vec<crate::ingest::FlightSample> {
+    pub fn samples(&self) -> Vec<crate::sample::FlightSample> {
         let axis = |a: &AxisSeries, k: usize| crate::sample::AxisSample {
             gyro: a.gyro[k],
             accel: a.accel[k],
@@ -218,7 +218,7 @@ impl Flight {
         (0..self.roll.len())
             .map(|k| {
                 let t = k as f64 * self.ts;
-                crate::ingest::FlightSample {
+                crate::sample::FlightSample {
                     t_s: t,
                     sensor_s: t,
                     period_s: self.ts,
