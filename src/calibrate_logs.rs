@@ -7,7 +7,7 @@ use crate::calibrate::{CalibrateConfig, CalibrateError, Capture, FlightRatios, f
 use crate::calibration::Calibration;
 use crate::driver::{Driver, DriverConfig};
 use crate::ingest::read_log;
-use crate::sample::Input;
+use crate::sample::{Control, Input};
 use std::io::Read;
 
 /// One log's capture: the driver fed with the log, the whole file a
@@ -20,10 +20,10 @@ fn flight_ratios<R: Read>(
     driver: &DriverConfig,
 ) -> Result<FlightRatios, CalibrateError> {
     let mut d = Driver::new(driver.clone(), None);
-    d.feed(Input::CalibrationStart {
+    d.feed(Input::Control(Control::CalibrationStart {
         mass_kg: mass,
         until_disarmed: false,
-    });
+    }));
     // log time minus sensor time, to name a change in log time
     let mut to_log = 0.0;
     let stats = read_log(r, &cfg.reader, |input| {

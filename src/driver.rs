@@ -14,7 +14,7 @@ use crate::calibration::Calibration;
 use crate::detect::Severity;
 use crate::drag_law::DragLaw;
 use crate::pipeline::{Output, Pipeline, PipelineConfig};
-use crate::sample::{FlightSample, Input};
+use crate::sample::{Control, FlightSample, Input};
 
 /// A measured IMU period that differs from the pipeline's by more than
 /// this (relative) ends the segment and rebuilds the pipeline at it.
@@ -70,11 +70,11 @@ impl Driver {
     pub fn feed(&mut self, input: Input) -> std::vec::Drain<'_, Event> {
         match input {
             Input::Sample(s) => self.sample(&s),
-            Input::Disarmed { unix_s } => self.disarmed(unix_s),
-            Input::CalibrationStart {
+            Input::Control(Control::Disarmed { unix_s }) => self.disarmed(unix_s),
+            Input::Control(Control::CalibrationStart {
                 mass_kg,
                 until_disarmed,
-            } => {
+            }) => {
                 self.capture = Some((Capture::new(mass_kg), until_disarmed));
                 if until_disarmed {
                     self.say(
@@ -83,7 +83,7 @@ impl Driver {
                     );
                 }
             }
-            Input::CalibrationCancel => {
+            Input::Control(Control::CalibrationCancel) => {
                 if self.capture.take().is_some() {
                     self.say(Severity::Info, "Calibration flight cancelled".into());
                 }
@@ -237,26 +237,30 @@ mod tests {
         let mut cal = Scenario::paper(0.455, 6);
         cal.pitch = true;
         let flight = simulate(&cal).samples();
-        let start = Input::CalibrationStart {
+        let start = Input::Control(Control::CalibrationStart {
             mass_kg: 0.455,
             until_disarmed: true,
-        };
+        });
         let mut d = driver();
         let ev: Vec<Event> = d.feed(start).collect();
         assert!(matches!(&ev[..], [Event::Text(Severity::Info, t)] if t.contains("0.455")));
-        let ev: Vec<Event> = d.feed(Input::CalibrationCancel).collect();
+        let ev: Vec<Event> = d.feed(Input::Control(Control::CalibrationCancel)).collect();
         assert!(matches!(&ev[..], [Event::Text(_, t)] if t.contains("cancelled")));
         for s in &flight {
             d.feed(Input::Sample(*s)).for_each(drop);
         }
-        let ev: Vec<Event> = d.feed(Input::Disarmed { unix_s: 7 }).collect();
+        let ev: Vec<Event> = d
+            .feed(Input::Control(Control::Disarmed { unix_s: 7 }))
+            .collect();
         assert!(ev.is_empty(), "{ev:?}");
 
         d.feed(start).for_each(drop);
         for s in &flight {
             d.feed(Input::Sample(*s)).for_each(drop);
         }
-        let ev: Vec<Event> = d.feed(Input::Disarmed { unix_s: 7 }).collect();
+        let ev: Vec<Event> = d
+            .feed(Input::Control(Control::Disarmed { unix_s: 7 }))
+            .collect();
         let cal = ev.iter().find_map(|e| match e {
             Event::Calibrated(c) => Some(c),
             _ => None,

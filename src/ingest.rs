@@ -10,7 +10,7 @@ use crate::logs::tlog::TlogReader;
 use crate::logs::{LogFormat, RecordStats, SNIFF_BYTES, dataflash, ulog};
 use crate::mavlink::decode::{DecodeCounters, Decoder, DecoderConfig, Event, VehicleId};
 use crate::mavlink::dialect::MavMessage;
-use crate::sample::{FlightSample, Input};
+use crate::sample::{Control, FlightSample, Input};
 use serde::Serialize;
 use std::io::{self, Read};
 
@@ -216,7 +216,7 @@ impl<F: FnMut(Input)> Feed<'_, F> {
                 .with_fill()
                 .for_each(|s| (self.on_input)(Input::Sample(s))),
             Ingested::Heartbeat { disarmed: true, .. } | Ingested::Armed { disarmed: true, .. } => {
-                (self.on_input)(Input::Disarmed { unix_s })
+                (self.on_input)(Input::Control(Control::Disarmed { unix_s }))
             }
             _ => {}
         }

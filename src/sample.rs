@@ -83,11 +83,21 @@ impl FlightSample {
     }
 }
 
-/// What the driver is fed, in time order.
+/// What the driver is fed, in time order: a sample, which the daemon's
+/// mailbox may drop under load, or a control input, which it never drops.
+/// Two variants so that the types keep a sample from travelling as
+/// control.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Input {
     /// A gated flight sample (its `sensor_s` is the pipeline's clock).
     Sample(FlightSample),
+    /// A flight ended or a calibration flight was announced or called off.
+    Control(Control),
+}
+
+/// A control input of the driver: never dropped, never a sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Control {
     /// The vehicle disarmed at `unix_s` (wall or log time): a flight ended.
     Disarmed {
         /// Seconds since the Unix epoch.
@@ -98,7 +108,8 @@ pub enum Input {
         /// The known mass, kg.
         mass_kg: f64,
         /// The capture ends (and is calibrated) at the next disarm; false
-        /// keeps capturing until [`crate::driver::Driver::take_capture`] (a whole log).
+        /// keeps capturing until [`crate::driver::Driver::take_capture`]
+        /// (a whole log).
         until_disarmed: bool,
     },
     /// The announced calibration flight is off.

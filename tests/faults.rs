@@ -10,8 +10,8 @@ use massest::calibration::{AXES, AxisCalibration, Calibration, FORMAT, VERSION};
 use massest::daemon::estimator::{self, EstimatorEvent, EstimatorSetup, NextDecision};
 use massest::daemon::mailbox::{Mailbox, Timed};
 use massest::drag_law::{DragLaw, ReferenceFlight};
+use massest::sample::Control;
 use massest::sample::FlightSample;
-use massest::sample::Input;
 use massest::sim::{Scenario, simulate};
 use std::process::Command;
 use std::sync::Arc;
@@ -141,7 +141,7 @@ fn calibration_flight() -> Scenario {
     cal
 }
 
-const START: Input = Input::CalibrationStart {
+const START: Control = Control::CalibrationStart {
     mass_kg: 0.455,
     until_disarmed: true,
 };
@@ -155,7 +155,7 @@ fn unwritable_state_keeps_the_calibration_in_memory() {
     );
     mailbox.push_control(START);
     push_flight(&mailbox, samples(&calibration_flight()));
-    mailbox.push_control(Input::Disarmed { unix_s: 1 });
+    mailbox.push_control(Control::Disarmed { unix_s: 1 });
     let mut s2 = Scenario::paper(0.455, 4).with_duration(20.0);
     s2.pitch = true;
     push_flight(&mailbox, samples(&s2));
@@ -201,7 +201,7 @@ fn flooded_calibration_flight_is_still_calibrated_and_saved() {
     let flight = samples(&calibration_flight());
     let n = flight.len();
     push_flight(&mailbox, flight);
-    mailbox.push_control(Input::Disarmed {
+    mailbox.push_control(Control::Disarmed {
         unix_s: 1_765_000_000,
     });
     mailbox.stop();

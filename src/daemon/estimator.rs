@@ -87,8 +87,8 @@ pub fn run(
                     }
                 }
             }
-            Work::Control(input) => {
-                for ev in driver.feed(input) {
+            Work::Control(control) => {
+                for ev in driver.feed(Input::Control(control)) {
                     handle(ev, Instant::now(), &setup, &send);
                 }
             }

@@ -6,7 +6,7 @@
 
 use super::estimator::NextDecision;
 use super::mailbox::{Mailbox, Timed};
-use crate::sample::{FlightSample, Input};
+use crate::sample::{Control, FlightSample};
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::time::Instant;
@@ -56,9 +56,9 @@ impl Handover {
     }
 
     /// A control input, after the samples before it (order is kept).
-    pub fn control(&mut self, input: Input) {
+    pub fn control(&mut self, control: Control) {
         self.flush();
-        self.mailbox.push_control(input);
+        self.mailbox.push_control(control);
     }
 
     /// The batch to the estimator now.

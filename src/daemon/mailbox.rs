@@ -6,7 +6,7 @@
 //! stop) are never dropped: a calibration flight announced under load is
 //! still captured.
 
-use crate::sample::{FlightSample, Input};
+use crate::sample::{Control, FlightSample};
 use std::collections::VecDeque;
 use std::sync::{Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
@@ -19,8 +19,8 @@ pub type Timed = (FlightSample, Instant);
 pub enum Work {
     /// Flight samples in time order.
     Samples(Vec<Timed>),
-    /// A control input (never a sample).
-    Control(Input),
+    /// A control input (never a sample: the type keeps one out).
+    Control(Control),
     /// End the thread.
     Stop,
 }
@@ -73,8 +73,8 @@ impl Mailbox {
     }
 
     /// Adds a control input (never dropped).
-    pub fn push_control(&self, input: Input) {
-        self.push(Work::Control(input));
+    pub fn push_control(&self, control: Control) {
+        self.push(Work::Control(control));
     }
 
     /// Asks the thread to end (after what is queued).
@@ -167,12 +167,12 @@ mod tests {
     #[test]
     fn drops_samples_never_control() {
         let m = Mailbox::new(10);
-        m.push_control(Input::CalibrationStart {
+        m.push_control(Control::CalibrationStart {
             mass_kg: 0.5,
             until_disarmed: true,
         });
         m.push_samples(batch(0..8));
-        m.push_control(Input::Disarmed { unix_s: 1 });
+        m.push_control(Control::Disarmed { unix_s: 1 });
         m.push_samples(batch(8..20));
         assert_eq!(m.dropped(), 10);
         let mut got = Vec::new();
@@ -181,9 +181,9 @@ mod tests {
         }
         assert!(matches!(
             got[0],
-            Work::Control(Input::CalibrationStart { .. })
+            Work::Control(Control::CalibrationStart { .. })
         ));
-        assert!(matches!(got[1], Work::Control(Input::Disarmed { .. })));
+        assert!(matches!(got[1], Work::Control(Control::Disarmed { .. })));
         let Work::Samples(b) = &got[2] else {
             panic!("{got:?}")
         };

@@ -24,7 +24,7 @@ use crate::mavlink::dialect::{
 };
 use crate::mavlink::encode;
 use crate::pipeline::Output;
-use crate::sample::Input;
+use crate::sample::Control;
 use ::mavlink::MessageData;
 use std::future::Future;
 use std::time::Duration;
@@ -232,7 +232,7 @@ impl Session {
                 }
                 if disarmed {
                     self.handover
-                        .control(Input::Disarmed { unix_s: unix_now() });
+                        .control(Control::Disarmed { unix_s: unix_now() });
                     self.vehicle.land_sent = false;
                 }
             }
@@ -268,12 +268,12 @@ impl Session {
         }
         if ok {
             self.handover.control(if kg > 0.0 {
-                Input::CalibrationStart {
+                Control::CalibrationStart {
                     mass_kg: kg,
                     until_disarmed: true,
                 }
             } else {
-                Input::CalibrationCancel
+                Control::CalibrationCancel
             });
         }
         if let Some(v) = self.vehicle.id {
