@@ -195,13 +195,6 @@ pub struct LogStats {
     pub ever_armed: bool,
 }
 
-impl LogStats {
-    /// The log's duration, s.
-    pub fn duration_s(&self) -> Option<f64> {
-        self.span_us.map(|(a, b)| b.saturating_sub(a) as f64 * 1e-6)
-    }
-}
-
 /// The ingest of one log and what it hands the driver.
 struct Feed<'a, F: FnMut(Input)> {
     ingest: Ingest,
@@ -237,7 +230,10 @@ impl<F: FnMut(Input)> Feed<'_, F> {
         let i = self.ingest;
         LogStats {
             format,
-            messages,
+            messages: RecordStats {
+                duration_s: span_us.map(|(a, b)| b.saturating_sub(a) as f64 * 1e-6),
+                ..messages
+            },
             decode,
             rejects: i.gate.rejects,
             rate_out_of_range: i.rate_out_of_range,

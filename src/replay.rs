@@ -9,10 +9,10 @@ use crate::detect::{Alert, Severity};
 use crate::driver::{Driver, DriverConfig, Event};
 use crate::estimate::Method;
 pub use crate::ingest::{Ingest, Ingested, LogStats, ReaderConfig, read_log};
-use crate::logs::LogFormat;
+use crate::logs::{LogFormat, RecordStats};
 use crate::pipeline::{Output, Pipeline};
 use crate::sample::Input;
-use serde::Serialize;
+use serde::{Serialize, Serializer};
 use std::collections::BTreeMap;
 use std::io::{self, Read};
 
@@ -121,28 +121,6 @@ pub struct MethodSummary {
     pub caveat: Option<String>,
 }
 
-/// Record counters of a summary (interface.md), in any format.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct MessagesSummary {
-    /// Records read (MAVLink frames, ULog data records, DataFlash records).
-    pub read: u64,
-    /// Stretches skipped to resynchronise.
-    pub corrupt: u64,
-    /// Bytes in them.
-    pub corrupt_bytes: u64,
-    /// Records of unknown ids.
-    pub unknown_id: u64,
-    /// Records whose size or payload did not match their format.
-    pub undecodable: u64,
-    /// Records per type (ULog: per topic, `name[multi_id]` for multi_id > 0).
-    pub by_type: BTreeMap<String, u64>,
-    /// Dropouts the logger recorded (ULog; 0 for the other formats).
-    pub dropouts: u64,
-    /// The log's duration, s (ULog: pyulog's, last data timestamp minus the
-    /// header's start).
-    pub duration_s: Option<f64>,
-}
-
 /// One segment of a summary (interface.md), log time.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SegmentSummary {
@@ -186,17 +164,77 @@ pub struct SamplesSummary {
     pub rejected: BTreeMap<String, u64>,
 }
 
+/// What became of one file of a replay (interface.md's `status`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FileStatus {
+    /// A mass was estimated.
+    Ok,
+    /// Ratios only: no calibration to make a mass of them.
+    NoCalibration,
+    /// The IMU rate is outside the range the estimators accept.
+    ImuRateTooLow,
+    /// No IMU stream.
+    NoImu,
+    /// No flight sample (disarmed throughout, or every sample rejected).
+    NoFlight,
+    /// Too few flight samples for an estimate.
+    TooShort,
+    /// No record of any supported format.
+    NotALog,
+    /// The file could not be read, or the pipeline refused its settings
+    /// (see `note`).
+    Error,
+}
+
+impl FileStatus {
+    /// Every status, as the summary's reader may meet it.
+    pub const ALL: [FileStatus; 8] = [
+        Self::Ok,
+        Self::NoCalibration,
+        Self::ImuRateTooLow,
+        Self::NoImu,
+        Self::NoFlight,
+        Self::TooShort,
+        Self::NotALog,
+        Self::Error,
+    ];
+
+    /// The name in a summary: "ok", "no_calibration", ...
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ok => "ok",
+            Self::NoCalibration => "no_calibration",
+            Self::ImuRateTooLow => "imu_rate_too_low",
+            Self::NoImu => "no_imu",
+            Self::NoFlight => "no_flight",
+            Self::TooShort => "too_short",
+            Self::NotALog => "not_a_log",
+            Self::Error => "error",
+        }
+    }
+}
+
+/// A file's format in a summary: the log's, or "unknown" for a file that
+/// could not be read at all.
+fn format_or_unknown<S: Serializer>(f: &Option<LogFormat>, s: S) -> Result<S::Ok, S::Error> {
+    match f {
+        Some(f) => f.serialize(s),
+        None => s.serialize_str("unknown"),
+    }
+}
+
 /// The per-file summary of interface.md.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
     /// The log.
     pub file: String,
-    /// Its format: "tlog", "ulog" or "dataflash".
-    pub format: String,
-    /// "ok", "no_calibration", "imu_rate_too_low", "no_imu", "no_flight",
-    /// "too_short", "not_a_log" (no record of any supported format) or
-    /// "error" (the file could not be read: see `note`).
-    pub status: String,
+    /// Its format ("tlog", "ulog" or "dataflash"); None ("unknown") for a
+    /// file that could not be read.
+    #[serde(serialize_with = "format_or_unknown")]
+    pub format: Option<LogFormat>,
+    /// What became of it.
+    pub status: FileStatus,
     /// The status in words.
     pub note: String,
     /// Measured IMU rate, Hz.
@@ -217,8 +255,8 @@ pub struct Summary {
     pub changes: Vec<ChangeSummary>,
     /// Every alert raised.
     pub alerts: Vec<AlertSummary>,
-    /// Frames.
-    pub messages: MessagesSummary,
+    /// Record counters (interface.md's `messages`), in any format.
+    pub messages: RecordStats,
     /// Samples.
     pub samples: SamplesSummary,
 }
@@ -229,8 +267,8 @@ impl Summary {
     pub fn unreadable(file: &str, note: String) -> Self {
         Self {
             file: file.to_string(),
-            format: "unknown".to_string(),
-            status: "error".to_string(),
+            format: None,
+            status: FileStatus::Error,
             note,
             imu_rate_hz: None,
             mass_kg: None,
@@ -241,14 +279,19 @@ impl Summary {
             segments: Vec::new(),
             changes: Vec::new(),
             alerts: Vec::new(),
-            messages: MessagesSummary::default(),
+            messages: RecordStats::default(),
             samples: SamplesSummary::default(),
         }
     }
 
     /// True when the file could not be used as a log at all.
     pub fn failed(&self) -> bool {
-        matches!(self.status.as_str(), "error" | "not_a_log")
+        matches!(self.status, FileStatus::Error | FileStatus::NotALog)
+    }
+
+    /// The format's name, "unknown" for a file that could not be read.
+    pub fn format_name(&self) -> &'static str {
+        self.format.map_or("unknown", LogFormat::name)
     }
 }
 
@@ -300,7 +343,7 @@ struct Outcome<'a> {
     to_log: f64,
 }
 
-fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (&'static str, String) {
+fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (FileStatus, String) {
     let (lo, hi) = (cfg.reader.min_rate_hz, cfg.reader.max_rate_hz);
     if stats.messages.read == 0 {
         let note = match stats.format {
@@ -314,38 +357,38 @@ fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (&'static st
                 stats.messages.bytes
             ),
         };
-        return ("not_a_log", note);
+        return (FileStatus::NotALog, note);
     }
     match (&o.setup_error, stats.imu_rate_hz, o.pipeline, o.last) {
-        (Some(e), _, _, _) => ("error", format!("pipeline: {e}")),
-        (_, None, _, _) => ("no_imu", "no IMU stream from the vehicle".to_string()),
+        (Some(e), _, _, _) => (FileStatus::Error, format!("pipeline: {e}")),
+        (_, None, _, _) => (FileStatus::NoImu, "no IMU stream from the vehicle".to_string()),
         (_, Some(hz), None, _) if hz < lo || hz > hi => (
-            "imu_rate_too_low",
+            FileStatus::ImuRateTooLow,
             format!("IMU at {hz:.1} Hz, outside {lo:.0} to {hi:.0} Hz: too slow to estimate, nothing estimated, no alert"),
         ),
         (_, _, None, _) if !stats.ever_armed => (
-            "no_flight",
+            FileStatus::NoFlight,
             "disarmed throughout: no flight to estimate from, nothing estimated, no alert".to_string(),
         ),
         (_, _, None, _) => (
-            "no_flight",
+            FileStatus::NoFlight,
             format!(
                 "armed, but no flight sample: {}; nothing estimated, no alert",
                 no_sample_reason(stats)
             ),
         ),
         (_, _, Some(_), None) => (
-            "too_short",
+            FileStatus::TooShort,
             format!(
                 "{} usable flight samples, less than the {:.0} s an estimate needs: nothing estimated, no alert",
                 stats.used, cfg.driver.pipeline.min_window_s
             ),
         ),
         _ if !o.calibrated => (
-            "no_calibration",
+            FileStatus::NoCalibration,
             "no calibration: the ratios a = lambda/m are reported; a mass needs one (massest calibrate)".to_string(),
         ),
-        _ => ("ok", "mass estimated".to_string()),
+        _ => (FileStatus::Ok, "mass estimated".to_string()),
     }
 }
 
@@ -480,15 +523,14 @@ fn summarise(
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
     .collect();
-    let m = &stats.messages;
     let estimates = o.pipeline.map(method_summaries).unwrap_or_default();
     // the headline is the named method's estimate, the same numbers
     let method = Method::Ivb.name();
     let headline = estimates.get(method);
     Summary {
         file: file.to_string(),
-        format: stats.format.name().to_string(),
-        status: status.to_string(),
+        format: Some(stats.format),
+        status,
         note,
         imu_rate_hz: stats.imu_rate_hz,
         mass_kg: headline.and_then(|e| e.mass_kg),
@@ -505,19 +547,43 @@ fn summarise(
             .map(|p| change_summaries(p, o.to_log))
             .unwrap_or_default(),
         alerts,
-        messages: MessagesSummary {
-            read: m.read,
-            corrupt: m.corrupt,
-            corrupt_bytes: m.corrupt_bytes,
-            unknown_id: m.unknown_id,
-            undecodable: m.undecodable,
-            by_type: m.by_type.clone(),
-            dropouts: m.dropouts,
-            duration_s: stats.duration_s(),
-        },
+        messages: stats.messages.clone(),
         samples: SamplesSummary {
             used: stats.used,
             rejected,
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// GIVEN every file status WHEN serialised THEN the JSON is the name
+    /// the text output prints (interface.md's spelling).
+    #[test]
+    fn status_names_are_the_json() {
+        for s in FileStatus::ALL {
+            let json = serde_json::to_string(&s).unwrap();
+            assert_eq!(json, format!("\"{}\"", s.name()));
+        }
+        assert_eq!(FileStatus::NotALog.name(), "not_a_log");
+    }
+
+    /// GIVEN a file that could not be read WHEN summarised THEN its format
+    /// is "unknown" and a read one's the format's name.
+    #[test]
+    fn an_unreadable_file_has_format_unknown() {
+        let s = Summary::unreadable("x", "gone".into());
+        let v = serde_json::to_value(&s).unwrap();
+        assert_eq!(v["format"], "unknown");
+        assert_eq!(v["status"], "error");
+        assert!(s.failed());
+        let read = Summary {
+            format: Some(LogFormat::DataFlash),
+            ..s
+        };
+        assert_eq!(serde_json::to_value(&read).unwrap()["format"], "dataflash");
+        assert_eq!(read.format_name(), "dataflash");
     }
 }

@@ -7,7 +7,7 @@ use massest::calibration::Calibration;
 use massest::logs::tlog::TlogReader;
 use massest::mavlink::dialect::MavMessage;
 use massest::mavlink::flight_log::{LogOptions, write_flight};
-use massest::replay::{ReplayConfig, Summary, replay};
+use massest::replay::{FileStatus, ReplayConfig, Summary, replay};
 use massest::settings;
 use massest::sim::{PayloadStep, Scenario, simulate};
 use mavlink::{MavlinkVersion, Message};
@@ -94,7 +94,7 @@ fn round_trip_simulate_calibrate_replay() {
             &log(mass, seed, 55.0, 0.0, None, MavlinkVersion::V2),
             Some(&cal),
         );
-        assert_eq!(s.status, "ok", "{}", s.note);
+        assert_eq!(s.status, FileStatus::Ok, "{}", s.note);
         let (m, sd) = (s.mass_kg.unwrap(), s.mass_sd_kg.unwrap());
         assert!((m - mass).abs() < 4.0 * sd, "{mass}: {m} +- {sd}");
         assert!(sd < 0.02, "{sd}");
@@ -134,7 +134,7 @@ fn fitted_drag_exponent_round_trip() {
 #[test]
 fn without_calibration_the_ratio_is_reported() {
     let s = run(&log(0.455, 4, 30.0, 0.0, None, MavlinkVersion::V2), None);
-    assert_eq!(s.status, "no_calibration");
+    assert_eq!(s.status, FileStatus::NoCalibration);
     assert!(s.mass_kg.is_none() && s.alerts.is_empty());
     let [a, sd] = s.estimates["ivb"].ratio["roll"];
     assert!((a - 0.36 / 0.455).abs() < 4.0 * sd, "{a} +- {sd}");
@@ -252,7 +252,7 @@ fn a_gap_splits_segments() {
     let s = run(&cut, Some(&cal));
     assert!(s.samples.rejected["gap"] >= 1, "{:?}", s.samples);
     assert!(s.alerts.is_empty());
-    assert_eq!(s.status, "ok");
+    assert_eq!(s.status, FileStatus::Ok);
 }
 
 /// A payload picked up in a logged flight is reported after it, not before.

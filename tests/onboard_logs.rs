@@ -6,9 +6,10 @@
 //! jump) read without a panic, counted, and raising no alert.
 
 use massest::calibration::Calibration;
+use massest::logs::LogFormat;
 use massest::logs::simulated::{write_dataflash, write_ulog};
 use massest::mavlink::flight_log::{LogOptions, write_flight};
-use massest::replay::{ReplayConfig, Summary, replay};
+use massest::replay::{FileStatus, ReplayConfig, Summary, replay};
 use massest::settings;
 use massest::sim::{PayloadStep, Scenario, simulate};
 use std::path::PathBuf;
@@ -84,7 +85,7 @@ fn real_ulogs_are_read_as_pyulog_reads_them_and_nothing_is_estimated() {
             |_| {},
         )
         .unwrap();
-        assert_eq!(s.format, "ulog", "{name}");
+        assert_eq!(s.format, Some(LogFormat::Ulog), "{name}");
         let topics: std::collections::BTreeMap<String, u64> =
             serde_json::from_value(exp["topics"].clone()).unwrap();
         assert_eq!(s.messages.by_type, topics, "{name}");
@@ -101,7 +102,7 @@ fn real_ulogs_are_read_as_pyulog_reads_them_and_nothing_is_estimated() {
             "{name}: {d}"
         );
         // bench and SITL logs, no manual flight: nothing estimated, no alert, and why
-        assert_ne!(s.status, "ok", "{name}");
+        assert_ne!(s.status, FileStatus::Ok, "{name}");
         assert!(s.mass_kg.is_none() && s.segments.is_empty(), "{name}");
         assert!(s.alerts.is_empty() && s.changes.is_empty(), "{name}");
         assert!(s.note.contains("nothing estimated"), "{name}: {}", s.note);
@@ -111,7 +112,7 @@ fn real_ulogs_are_read_as_pyulog_reads_them_and_nothing_is_estimated() {
     // the bench log never armed, and says so
     let f = std::fs::File::open(dir.join("sample.ulg")).unwrap();
     let s = replay(f, "sample.ulg", &replay_cfg(), None, |_| {}).unwrap();
-    assert_eq!(s.status, "no_flight");
+    assert_eq!(s.status, FileStatus::NoFlight);
     assert!(s.note.starts_with("disarmed throughout"), "{}", s.note);
     let r = s.imu_rate_hz.unwrap();
     assert!((r - 248.0).abs() < 5.0, "sensor_combined at {r} Hz");
@@ -144,11 +145,18 @@ fn the_same_flight_in_three_formats_gives_the_same_estimates() {
         .map(|f| run(&log(*f, 0.51, 2, 55.0, payload), Some(&cals[0])))
         .collect();
     let t = &runs[0];
-    assert_eq!(t.status, "ok", "{}", t.note);
+    assert_eq!(t.status, FileStatus::Ok, "{}", t.note);
     assert_eq!(t.changes.len(), 1);
     for (f, s) in ALL.iter().zip(&runs).skip(1) {
-        assert_eq!(s.status, "ok", "{f:?}: {}", s.note);
-        assert_eq!(s.format, if *f == Fmt::Ulog { "ulog" } else { "dataflash" });
+        assert_eq!(s.status, FileStatus::Ok, "{f:?}: {}", s.note);
+        assert_eq!(
+            s.format,
+            Some(if *f == Fmt::Ulog {
+                LogFormat::Ulog
+            } else {
+                LogFormat::DataFlash
+            })
+        );
         assert!(rel(s.mass_kg.unwrap(), t.mass_kg.unwrap()) < 1e-3, "{f:?}");
         assert!(
             rel(s.mass_sd_kg.unwrap(), t.mass_sd_kg.unwrap()) < 1e-3,
@@ -213,11 +221,11 @@ fn each_reference_source_reads_its_onboard_equivalent() {
         )
         .unwrap();
         if ok {
-            assert_eq!(s.status, "ok", "{fmt:?} {source}: {}", s.note);
+            assert_eq!(s.status, FileStatus::Ok, "{fmt:?} {source}: {}", s.note);
             let (m, sd) = (s.mass_kg.unwrap(), s.mass_sd_kg.unwrap());
             assert!((m - 0.51).abs() < 4.0 * sd, "{fmt:?} {source}: {m} +- {sd}");
         } else {
-            assert_eq!(s.status, "no_flight", "{fmt:?} {source}");
+            assert_eq!(s.status, FileStatus::NoFlight, "{fmt:?} {source}");
             assert!(s.note.contains("pilot reference"), "{}", s.note);
         }
         assert!(
@@ -253,7 +261,7 @@ fn the_onboard_corpus_is_read_counted_and_raises_no_alert() {
     let all = corpus();
     let s = |n: &str| &all[n].0;
     for clean in ["ulog_clean", "dataflash_clean"] {
-        assert_eq!(s(clean).status, "ok", "{}", s(clean).note);
+        assert_eq!(s(clean).status, FileStatus::Ok, "{}", s(clean).note);
         assert_eq!(s(clean).messages.corrupt, 0);
     }
     let (u, d) = (s("ulog_clean"), s("dataflash_clean"));
@@ -267,7 +275,7 @@ fn the_onboard_corpus_is_read_counted_and_raises_no_alert() {
 
     // a corrupt FMT loses its type only
     let c = s("ulog_corrupt_fmt");
-    assert_eq!(c.status, "no_imu", "{}", c.note);
+    assert_eq!(c.status, FileStatus::NoImu, "{}", c.note);
     assert!(!c.messages.by_type.contains_key("sensor_combined"));
     assert_eq!(
         c.messages.unknown_id, u.messages.by_type["sensor_combined"],
@@ -279,7 +287,7 @@ fn the_onboard_corpus_is_read_counted_and_raises_no_alert() {
     );
     for name in ["dataflash_corrupt_fmt", "dataflash_fmt_length"] {
         let c = s(name);
-        assert_eq!(c.status, "no_imu", "{name}: {}", c.note);
+        assert_eq!(c.status, FileStatus::NoImu, "{name}: {}", c.note);
         assert!(!c.messages.by_type.contains_key("IMU"), "{name}");
         assert!(c.messages.corrupt > 0, "{name}");
         assert_eq!(
@@ -306,7 +314,7 @@ fn the_onboard_corpus_is_read_counted_and_raises_no_alert() {
         u.messages.by_type["sensor_combined"] - 40
     );
     assert!(c.samples.rejected["gap"] >= 1, "{:?}", c.samples.rejected);
-    assert_eq!(c.status, "ok", "{}", c.note);
+    assert_eq!(c.status, FileStatus::Ok, "{}", c.note);
 
     // sample-time jumps: a new segment
     let c = s("ulog_time_jump");

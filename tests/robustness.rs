@@ -10,7 +10,7 @@ use massest::calibration::Calibration;
 use massest::config::Config;
 use massest::daemon::{DaemonOptions, link::LinkSpec, run};
 use massest::mavlink::flight_log::{LogOptions, write_flight};
-use massest::replay::{Summary, replay};
+use massest::replay::{FileStatus, Summary, replay};
 use massest::settings;
 use massest::sim::{Scenario, simulate};
 use std::time::Duration;
@@ -80,7 +80,7 @@ fn every_case_replayed_as_a_tlog() {
             s.samples
         );
         // the good data after the bad is used again: an estimate at the end, near the truth
-        assert_eq!(s.status, "ok", "{}: {}", c.name, s.note);
+        assert_eq!(s.status, FileStatus::Ok, "{}: {}", c.name, s.note);
         let (m, sd) = (s.mass_kg.unwrap(), s.mass_sd_kg.unwrap());
         assert!((m - 0.455).abs() < 4.0 * sd, "{}: {m} +- {sd}", c.name);
     }

@@ -105,7 +105,7 @@ where
         (lo, hi) = (0.0, 1.0);
     }
     let pad = ((hi - lo) * 0.1).max(1e-3);
-    let title = format!("{}: {}", p.name, p.summary.status);
+    let title = format!("{}: {}", p.name, p.summary.status.name());
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 18))
         .margin(10)

@@ -183,7 +183,13 @@ fn write_rows(
 }
 
 fn describe(s: &Summary, truth: Option<Truth>) -> String {
-    let mut out = format!("{} ({}): {} ({})\n", s.file, s.format, s.status, s.note);
+    let mut out = format!(
+        "{} ({}): {} ({})\n",
+        s.file,
+        s.format_name(),
+        s.status.name(),
+        s.note
+    );
     out += &format!(
         "  records {} read, {} corrupt stretch(es), {} unknown",
         s.messages.read, s.messages.corrupt, s.messages.unknown_id

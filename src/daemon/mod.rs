@@ -137,12 +137,11 @@ pub async fn run(
     if calibration.is_none() {
         // said once the vehicle is known (interface.md)
         session
-            .publisher
-            .text(None, Severity::Info, "massest: not calibrated".into())
+            .say(Severity::Info, "massest: not calibrated".into())
             .await;
     }
     let name = link_name(&opts.link);
-    session.link_name = name.clone();
+    session.set_link_name(name.clone());
     let mut link = Link::new(opts.link);
     tokio::pin!(shutdown);
     let mut first = true;
@@ -163,9 +162,7 @@ pub async fn run(
         };
         if first {
             tracing::info!(link = %name, "massest running");
-            if session.notify {
-                let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
-            }
+            session.notify_systemd(sd_notify::NotifyState::Ready);
             first = false;
         }
         let ended = session.run(&opened, &mut ev_rx, &mut shutdown).await;
@@ -174,17 +171,13 @@ pub async fn run(
         }
         tracing::warn!(link = %name, "link closed; reconnecting");
     }
-    if session.notify {
-        let _ = sd_notify::notify(&[sd_notify::NotifyState::Stopping]);
-    }
+    session.notify_systemd(sd_notify::NotifyState::Stopping);
     mailbox.stop();
     let _ = tokio::task::spawn_blocking(move || worker.join()).await;
     while let Ok(ev) = ev_rx.try_recv() {
         session.record_late(ev);
     }
-    session.report.queue_drops = mailbox.dropped();
-    session.write_status();
-    Ok(session.report.clone())
+    Ok(session.finish())
 }
 
 /// The calibration at `path`: none yet is the first boot (said, and the

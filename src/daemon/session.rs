@@ -45,21 +45,22 @@ pub(super) enum Ended {
 
 /// The session's state, kept across reconnects.
 pub(super) struct Session {
-    pub cfg: Config,
-    pub ingest: Ingest,
-    pub handover: Handover,
-    pub vehicle: VehicleState,
-    pub publisher: Publisher,
-    pub status: Status,
-    pub status_file: Option<StatusFile>,
-    pub report: Report,
-    pub started: Instant,
-    pub notify: bool,
+    cfg: Config,
+    ingest: Ingest,
+    handover: Handover,
+    vehicle: VehicleState,
+    publisher: Publisher,
+    /// Every counter of the status file (and of the [`Report`] at the end).
+    status: Status,
+    status_file: Option<StatusFile>,
+    started: Instant,
+    /// Tell systemd about readiness and the watchdog.
+    notify: bool,
     next_status: Instant,
     next_log: Instant,
     next_waiting_log: Instant,
     /// The vehicle's link, for the log.
-    pub link_name: String,
+    link_name: String,
 }
 
 impl Session {
@@ -82,7 +83,6 @@ impl Session {
             publisher,
             status,
             status_file,
-            report: Report::default(),
             started: now,
             notify,
             next_status: now,
@@ -211,7 +211,6 @@ impl Session {
         trusted: bool,
         now: Instant,
     ) {
-        self.report.messages += 1;
         self.status.messages.read += 1;
         let t_s = (now - self.started).as_secs_f64();
         match self
@@ -220,7 +219,6 @@ impl Session {
         {
             Ingested::Sample(s) => {
                 self.vehicle.imu(now);
-                self.report.samples += 1;
                 self.handover.sample(&s, now);
             }
             Ingested::Imu => self.vehicle.imu(now),
@@ -350,7 +348,6 @@ impl Session {
     /// Every alert of a re-solve, counted, kept in the status file and logged.
     fn count_alerts(&mut self, out: &Output) {
         for a in &out.alerts {
-            self.report.alerts += 1;
             self.status.alert(a);
             tracing::warn!(severity = ?a.severity, "{}", a.text);
         }
@@ -395,8 +392,8 @@ impl Session {
                 .publisher
                 .periodic(v.system, now, self.started, self.vehicle.stale)
                 .await;
-            if beat && self.notify {
-                let _ = sd_notify::notify(&[sd_notify::NotifyState::Watchdog]);
+            if beat {
+                self.notify_systemd(sd_notify::NotifyState::Watchdog);
             }
         }
         if now >= self.next_status {
@@ -415,11 +412,40 @@ impl Session {
         }
     }
 
+    /// The vehicle's link, named in the log.
+    pub fn set_link_name(&mut self, name: String) {
+        self.link_name = name;
+    }
+
+    /// A message to the pilot (and the ground station).
+    pub async fn say(&mut self, severity: Severity, text: String) {
+        self.publisher.text(None, severity, text).await;
+    }
+
+    /// Tells systemd `state`, where the daemon runs under it.
+    pub fn notify_systemd(&self, state: sd_notify::NotifyState<'_>) {
+        if self.notify {
+            let _ = sd_notify::notify(&[state]);
+        }
+    }
+
+    /// The counters at the end (after the estimator thread stopped and its
+    /// late events were recorded), the status file written a last time.
+    pub fn finish(&mut self) -> Report {
+        self.write_status();
+        Report::of(&self.status)
+    }
+
     /// The status file, with the counters of every part.
-    pub fn write_status(&mut self) {
-        let Some(file) = self.status_file.as_mut() else {
-            return;
-        };
+    fn write_status(&mut self) {
+        self.refresh_status();
+        if let Some(file) = self.status_file.as_mut() {
+            file.write(&self.status);
+        }
+    }
+
+    /// The counters of every part into the status.
+    fn refresh_status(&mut self) {
         let s = &mut self.status;
         s.samples.used = self.ingest.used;
         s.samples.queue_drops = self.handover.dropped();
@@ -430,7 +456,6 @@ impl Session {
         s.stale = self.vehicle.stale;
         s.send_errors = self.publisher.send_errors;
         s.set_estimate(self.publisher.latest.as_ref());
-        file.write(s);
     }
 }
 

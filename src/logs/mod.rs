@@ -74,8 +74,14 @@ pub struct RecordStats {
     pub by_type: BTreeMap<String, u64>,
     /// Dropouts the logger itself recorded (ULog), else 0.
     pub dropouts: u64,
-    /// Bytes read from the source.
+    /// Bytes read from the source (not in a summary).
+    #[serde(skip_serializing)]
     pub bytes: u64,
+    /// The log's duration, s, from its span as the ingest measured it
+    /// (tlog: first to last record; ULog: pyulog's, the last data
+    /// timestamp minus the header's start; DataFlash: first to largest
+    /// `TimeUS`); None from a reader alone.
+    pub duration_s: Option<f64>,
 }
 
 impl RecordStats {
