@@ -1,6 +1,7 @@
 //! `massest calibrate`: flights of known mass give the drag law per axis.
 
-use super::{UsageError, settings};
+use super::settings;
+use super::usage::UsageError;
 use anyhow::Context;
 use massest::calibrate::CalibrateError;
 use massest::calibrate_logs::calibrate;

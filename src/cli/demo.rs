@@ -1,7 +1,8 @@
 //! `massest demo`: the embedded default, with no drone ([`massest::demo`]
 //! runs it; this prints what the ground station sees and the end line).
 
-use super::{UsageError, settings};
+use super::settings;
+use super::usage::UsageError;
 use anyhow::Context;
 use massest::demo::{DemoOptions, PAYLOAD};
 use std::sync::Arc;

@@ -1,6 +1,6 @@
 //! `massest mc`: runs the Monte Carlo, prints the tables, writes the JSON.
 
-use super::{Axes, UsageError};
+use super::usage::{Axes, UsageError};
 use anyhow::Context;
 use massest::estimate::Method;
 use massest::mc::{self, MASSES, McConfig, McResult, worst_pair_rmse};

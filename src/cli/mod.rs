@@ -8,13 +8,11 @@ mod replay;
 mod run;
 mod settings;
 mod simulate;
+mod usage;
 
-use clap::{Parser, Subcommand, ValueEnum};
+pub use usage::UsageError;
 
-/// A bad flag or value: exit status 2.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct UsageError(pub String);
+use clap::{Parser, Subcommand};
 
 /// In-flight mass estimation of a multicopter from IMU data and pilot commands.
 #[derive(Debug, Parser)]
@@ -22,15 +20,6 @@ pub struct UsageError(pub String);
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
-}
-
-/// Which axes to fly and estimate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Axes {
-    /// The roll axis only, as in the paper.
-    Roll,
-    /// Roll and pitch, fused by their variances.
-    Both,
 }
 
 #[derive(Debug, Subcommand)]

@@ -2,7 +2,8 @@
 //! several files in parallel; time series, summary, plot and progress.
 
 use super::plot::{self, Panel, Truth};
-use super::{UsageError, settings};
+use super::settings;
+use super::usage::UsageError;
 use anyhow::Context;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};

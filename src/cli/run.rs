@@ -38,7 +38,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let mut cfg = settings::load(file.as_deref())?;
     if let Some(c) = a.connect {
         if !massest::config::valid_address(&c) {
-            return Err(super::UsageError(format!(
+            return Err(super::usage::UsageError(format!(
                 "--connect {c}: expected udpin:, udpout:, tcpin:, tcpout:HOST:PORT or serial:DEVICE:BAUD"
             ))
             .into());
@@ -94,7 +94,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     })
     .map_err(|e| match e {
         // a calibration that exists but is unusable is a configuration error
-        daemon::DaemonError::Calibration(_) => anyhow::Error::new(super::UsageError(e.to_string())),
+        daemon::DaemonError::Calibration(_) => anyhow::Error::new(super::usage::UsageError(e.to_string())),
         other => anyhow::Error::new(other),
     })?;
     tracing::info!(

@@ -1,6 +1,6 @@
 //! Loading the configuration at the command line's edge.
 
-use super::UsageError;
+use super::usage::UsageError;
 use massest::config::Config;
 pub use massest::settings::{calibrate, replay};
 use std::path::Path;

@@ -1,6 +1,6 @@
 //! `massest simulate`: the paper scenario as a flight log, truth in a sidecar.
 
-use super::{Axes, UsageError};
+use super::usage::{Axes, UsageError};
 use anyhow::Context;
 use massest::logs::simulated::{write_dataflash, write_ulog};
 use massest::mavlink::flight_log::{LogOptions, write_flight};

@@ -34,7 +34,7 @@
 //! absorbs it (an accelerometer bias is already cancelled by the model's
 //! integrator). It also repeats step 4-5 once more with the refined `a`.
 
-use super::RatioEstimate;
+use super::ratio::RatioEstimate;
 use super::regression::{Columns, T0, ratio_from_fit};
 use super::robust_iv::instrumental_variables_robust;
 use crate::error::{EstimateError, Result};

@@ -4,7 +4,7 @@
 //! equation error (the measurement noise feeds back through the
 //! controller), so LS is biased: it is here as the paper's baseline.
 
-use super::RatioEstimate;
+use super::ratio::RatioEstimate;
 use super::regression::{Columns, ratio_from_fit};
 use crate::error::Result;
 use crate::model::LateralModel;

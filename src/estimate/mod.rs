@@ -12,13 +12,15 @@ pub mod ekf;
 pub mod fuse;
 pub mod iv;
 pub mod ls;
+pub mod ratio;
 pub mod regression;
 pub mod robust_iv;
 pub mod segment_solve;
 pub mod segments;
 
+pub use ratio::RatioEstimate;
+
 use crate::sample::AxisView;
-use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -62,37 +64,6 @@ impl Method {
             Method::Ivb => "ivb",
             Method::Ivs => "ivs",
         }
-    }
-}
-
-/// An estimate of the ratio `a = lambda / m` from one dataset or window.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RatioEstimate {
-    /// The ratio, 1/s.
-    pub a: f64,
-    /// Its variance, 1/s^2.
-    pub var_a: f64,
-    /// `(alpha1, alpha2, beta1)` as fitted, before the projection of eq. 10.
-    pub theta: [f64; 3],
-    /// Covariance of `theta`.
-    pub cov_theta: Matrix3<f64>,
-    /// Variance of the (prefiltered) equation error.
-    pub residual_var: f64,
-    /// Weighted misfit of eq. 10 at the optimum (about 2 when the model fits).
-    pub misfit: f64,
-    /// Samples used.
-    pub samples: usize,
-}
-
-impl RatioEstimate {
-    /// Standard deviation of `a`, 1/s.
-    pub fn sd(&self) -> f64 {
-        self.var_a.max(0.0).sqrt()
-    }
-
-    /// Relative standard deviation of `a`.
-    pub fn rel_sd(&self) -> f64 {
-        self.sd() / self.a.abs()
     }
 }
 

@@ -118,7 +118,7 @@ impl Columns {
 pub fn ratio_from_fit(
     model: &LateralModel,
     fit: &LinearFit,
-) -> Result<(RatioFit, super::RatioEstimate)> {
+) -> Result<(RatioFit, super::ratio::RatioEstimate)> {
     let psi = Vector3::new(fit.coef[0], fit.coef[1], fit.coef[2]);
     let cov_psi = Matrix3::from_fn(|i, j| fit.cov[(i, j)]);
     let ratio = model.fit_ratio(&psi, &cov_psi)?;
@@ -130,10 +130,10 @@ fn finish(
     psi: Vector3<f64>,
     cov_psi: Matrix3<f64>,
     fit: &LinearFit,
-) -> Result<(RatioFit, super::RatioEstimate)> {
+) -> Result<(RatioFit, super::ratio::RatioEstimate)> {
     let m = psi_to_theta();
     let theta = m * psi;
-    let est = super::RatioEstimate {
+    let est = super::ratio::RatioEstimate {
         a: ratio.a,
         var_a: ratio.var_a,
         theta: [theta[0], theta[1], theta[2]],

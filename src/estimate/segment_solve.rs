@@ -225,10 +225,10 @@ impl RunRatio {
     }
 
     /// As the batch estimators report (the stated variance as `var_a`).
-    pub fn as_estimate(&self) -> super::RatioEstimate {
+    pub fn as_estimate(&self) -> super::ratio::RatioEstimate {
         let m = psi_to_theta();
         let theta = m * self.psi;
-        super::RatioEstimate {
+        super::ratio::RatioEstimate {
             a: self.a,
             var_a: self.var,
             theta: [theta[0], theta[1], theta[2]],

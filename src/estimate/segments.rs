@@ -11,10 +11,10 @@
 //! ([`SegmentTracker::new_flight`]); the instrument models and the noise
 //! scale `kappa` carry over.
 
-use super::RatioEstimate;
 use super::axis_track::{AxisTrack, TrackConfig};
 use super::blocks::InstrumentModel;
 use super::change::{AxisBlocks, Candidate, ScanConfig, scan, threshold_for_rate};
+use super::ratio::RatioEstimate;
 use super::segment_solve::RunRatio;
 use crate::error::{EstimateError, Result};
 use crate::sample::{AxisSample, AxisView};

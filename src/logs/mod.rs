@@ -4,54 +4,16 @@
 //! one [`RecordStats`], so a summary reads alike whatever the format.
 
 pub mod dataflash;
+pub mod format;
 pub mod simulated;
 pub mod tlog;
 pub mod ulog;
 pub mod window;
 
+pub use format::{LogFormat, SNIFF_BYTES};
+
 use serde::Serialize;
 use std::collections::BTreeMap;
-
-/// A log's format.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LogFormat {
-    /// MAVLink telemetry log: timestamped frames.
-    Tlog,
-    /// PX4 ULog.
-    Ulog,
-    /// ArduPilot DataFlash (`.bin`).
-    #[serde(rename = "dataflash")]
-    DataFlash,
-}
-
-/// Bytes [`LogFormat::sniff`] looks at.
-pub const SNIFF_BYTES: usize = 16;
-
-impl LogFormat {
-    /// The name in a summary: "tlog", "ulog", "dataflash".
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Tlog => "tlog",
-            Self::Ulog => "ulog",
-            Self::DataFlash => "dataflash",
-        }
-    }
-
-    /// The format of a log from its first bytes (up to [`SNIFF_BYTES`]):
-    /// ULog by its magic, DataFlash by its first record being a FMT record
-    /// (0xA3 0x95 0x80), anything else is read as a tlog, whose reader says
-    /// "not a log" when no frame checks out.
-    pub fn sniff(prefix: &[u8]) -> Self {
-        if prefix.starts_with(&ulog::MAGIC) {
-            Self::Ulog
-        } else if prefix.starts_with(&[dataflash::HEAD1, dataflash::HEAD2, dataflash::FMT_TYPE]) {
-            Self::DataFlash
-        } else {
-            Self::Tlog
-        }
-    }
-}
 
 /// What a log reader saw, in any format.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -120,30 +82,5 @@ impl Resync {
         }
         stats.corrupt_bytes += n as u64;
         win.consume(n);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn formats_are_told_apart_by_content() {
-        assert_eq!(
-            LogFormat::sniff(b"ULog\x01\x12\x35\x01rest"),
-            LogFormat::Ulog
-        );
-        assert_eq!(
-            LogFormat::sniff(&[0xA3, 0x95, 0x80, 0x80, 89]),
-            LogFormat::DataFlash
-        );
-        // a DataFlash record that is not FMT first, a tlog, nothing
-        assert_eq!(LogFormat::sniff(&[0xA3, 0x95, 0x81]), LogFormat::Tlog);
-        assert_eq!(
-            LogFormat::sniff(&[0, 5, 0x12, 0x34, 0, 0, 0, 0, 0xFD]),
-            LogFormat::Tlog
-        );
-        assert_eq!(LogFormat::sniff(b""), LogFormat::Tlog);
-        assert_eq!(LogFormat::sniff(b"ULog"), LogFormat::Tlog);
     }
 }

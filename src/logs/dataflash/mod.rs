@@ -3,25 +3,18 @@
 //! messages massest uses ([`messages`]) and a writer ([`writer`]).
 
 pub mod format;
+pub mod header;
 pub mod messages;
 pub mod reader;
 pub mod writer;
 
+pub use header::{FMT_LEN, FMT_TYPE, HEAD1, HEAD2};
 pub use messages::DataFlashDecoder;
 pub use reader::{DataFlashReader, Item};
 
 use crate::logs::RecordStats;
 use crate::mavlink::decode::{DecodeCounters, DecoderConfig, Event};
 use std::io::{self, Read};
-
-/// First byte of every record.
-pub const HEAD1: u8 = 0xA3;
-/// Second byte of every record.
-pub const HEAD2: u8 = 0x95;
-/// The type of FMT records.
-pub const FMT_TYPE: u8 = 0x80;
-/// A FMT record's length.
-pub const FMT_LEN: usize = 89;
 
 /// What reading a DataFlash log saw.
 #[derive(Debug, Clone, PartialEq)]

@@ -11,7 +11,7 @@
 //! never redefines FMT itself.
 
 use super::format::{Format, text};
-use super::{FMT_LEN, FMT_TYPE, HEAD1, HEAD2};
+use super::header::{FMT_LEN, FMT_TYPE, HEAD1, HEAD2};
 use crate::logs::window::Window;
 use crate::logs::{RecordStats, Resync};
 use std::io::{self, Read};

@@ -3,7 +3,7 @@
 //! 0xA3 0x95, the type, and the columns packed little-endian.
 
 use super::format::{Format, column};
-use super::{FMT_LEN, FMT_TYPE, HEAD1, HEAD2};
+use super::header::{FMT_LEN, FMT_TYPE, HEAD1, HEAD2};
 use std::io::{self, Write};
 
 /// A DataFlash writer.
