@@ -213,8 +213,8 @@ fn main() {
         let truth = k.true_ratio();
         let (mut ratio, mut mass) = (Stats::default(), Stats::default());
         for r in &results {
-            for (a, sd) in r.ratio.iter().flatten() {
-                ratio.push((a - truth) / truth, sd / truth);
+            for g in r.ratio.iter().flatten() {
+                ratio.push((g.mean - truth) / truth, g.sd() / truth);
             }
             if let Some(m) = r.mass {
                 mass.push(m.mass - k.mass, m.sd());

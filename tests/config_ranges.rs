@@ -12,7 +12,9 @@ use daemon_log::DaemonLog;
 use massest::calibration::Calibration;
 use massest::config::keys::{self, End, KEYS};
 use massest::config::{Config, DEFAULTS_TOML};
-use massest::driver::{Driver, Input};
+use massest::driver::Driver;
+use massest::replay::FileStatus;
+use massest::sample::Input;
 use massest::mavlink::flight_log::{LogOptions, write_flight};
 use massest::pipeline::Pipeline;
 use massest::settings;
@@ -103,7 +105,7 @@ fn rates(c: &Config) -> [f64; 3] {
     [lo, (lo * hi).sqrt(), hi]
 }
 
-fn a_flight_sample() -> massest::ingest::FlightSample {
+fn a_flight_sample() -> massest::sample::FlightSample {
     simulate(&Scenario::paper(0.455, 1).with_duration(0.1)).samples()[0]
 }
 
@@ -242,11 +244,11 @@ fn every_range_end_alone_estimates_or_is_refused_naming_the_key() {
                 summary.status,
                 summary.note
             );
-            assert_ne!(summary.status, "error", "{what}");
+            assert_ne!(summary.status, FileStatus::Error, "{what}");
             if NO_DATA_AT_SOME_ENDS.contains(&k.name) {
                 continue;
             }
-            assert_eq!(summary.status, "ok", "{what}");
+            assert_eq!(summary.status, FileStatus::Ok, "{what}");
             estimated += 1;
         }
     }

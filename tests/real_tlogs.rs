@@ -3,7 +3,7 @@
 //! exactly as pymavlink reads them: the same frame count and per-type
 //! counts (tests/data/real_tlogs_pymavlink.json, made with pymavlink).
 
-use massest::mavlink::tlog::TlogReader;
+use massest::logs::tlog::TlogReader;
 use std::path::PathBuf;
 
 /// The shared data directory: part of the test, so a missing one is a

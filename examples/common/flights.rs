@@ -5,6 +5,7 @@
 //! docs/segments.sh's two overrides (limit 0.55 kg, payload step 0.04 kg).
 
 use massest::calibrate::{CalibrateConfig, Capture, from_ratios};
+use massest::estimate::fuse::Gaussian;
 use massest::detect::Severity;
 use massest::drag_law::{DragLaw, MassEstimate};
 use massest::pipeline::{Output, Pipeline, PipelineConfig};
@@ -118,8 +119,8 @@ pub fn config() -> PipelineConfig {
 /// What one flight gave.
 #[derive(Debug, Clone)]
 pub struct FlightResult {
-    /// The last output's ratio and sd per axis, 1/s.
-    pub ratio: Vec<Option<(f64, f64)>>,
+    /// The last output's ratio and its variance per axis, 1/s.
+    pub ratio: Vec<Option<Gaussian>>,
     /// The last output's fused mass.
     pub mass: Option<MassEstimate>,
     /// Payload warnings raised.

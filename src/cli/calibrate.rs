@@ -1,8 +1,10 @@
 //! `massest calibrate`: flights of known mass give the drag law per axis.
 
-use super::{UsageError, settings};
+use super::settings;
+use super::usage::UsageError;
 use anyhow::Context;
-use massest::calibrate::{CalibrateError, calibrate};
+use massest::calibrate::CalibrateError;
+use massest::calibrate_logs::calibrate;
 use massest::units::MAX_MASS_KG;
 use std::io::BufReader;
 use std::path::PathBuf;

@@ -2,7 +2,8 @@
 //! several files in parallel; time series, summary, plot and progress.
 
 use super::plot::{self, Panel, Truth};
-use super::{UsageError, settings};
+use super::settings;
+use super::usage::UsageError;
 use anyhow::Context;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -183,7 +184,13 @@ fn write_rows(
 }
 
 fn describe(s: &Summary, truth: Option<Truth>) -> String {
-    let mut out = format!("{} ({}): {} ({})\n", s.file, s.format, s.status, s.note);
+    let mut out = format!(
+        "{} ({}): {} ({})\n",
+        s.file,
+        s.format_name(),
+        s.status.name(),
+        s.note
+    );
     out += &format!(
         "  records {} read, {} corrupt stretch(es), {} unknown",
         s.messages.read, s.messages.corrupt, s.messages.unknown_id

@@ -6,8 +6,9 @@
 use super::mailbox::{Mailbox, Work};
 use crate::calibration::Calibration;
 use crate::detect::Severity;
-use crate::driver::{Driver, DriverConfig, Event, Input};
+use crate::driver::{Driver, DriverConfig, Event};
 use crate::pipeline::Output;
+use crate::sample::Input;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -86,8 +87,8 @@ pub fn run(
                     }
                 }
             }
-            Work::Control(input) => {
-                for ev in driver.feed(input) {
+            Work::Control(control) => {
+                for ev in driver.feed(Input::Control(control)) {
                     handle(ev, Instant::now(), &setup, &send);
                 }
             }

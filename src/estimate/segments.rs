@@ -11,11 +11,11 @@
 //! ([`SegmentTracker::new_flight`]); the instrument models and the noise
 //! scale `kappa` carry over.
 
-use super::RatioEstimate;
 use super::axis_track::{AxisTrack, TrackConfig};
 use super::blocks::InstrumentModel;
 use super::change::{AxisBlocks, Candidate, ScanConfig, scan, threshold_for_rate};
 use super::fuse::Gaussian;
+use super::ratio::RatioEstimate;
 use super::segment_solve::RunRatio;
 use crate::error::{EstimateError, Result};
 use crate::sample::{AxisSample, AxisView};

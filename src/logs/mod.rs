@@ -1,56 +1,19 @@
 //! The logs massest reads, recognised by their content: MAVLink telemetry
-//! logs (`.tlog`, [`crate::mavlink::tlog`]), PX4 ULog ([`ulog`]) and
+//! logs (`.tlog`, [`tlog`]), PX4 ULog ([`ulog`]) and
 //! ArduPilot DataFlash ([`dataflash`]). Each reader counts what it saw in
 //! one [`RecordStats`], so a summary reads alike whatever the format.
 
 pub mod dataflash;
+pub mod format;
 pub mod simulated;
+pub mod tlog;
 pub mod ulog;
 pub mod window;
 
+pub use format::{LogFormat, SNIFF_BYTES};
+
 use serde::Serialize;
 use std::collections::BTreeMap;
-
-/// A log's format.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LogFormat {
-    /// MAVLink telemetry log: timestamped frames.
-    Tlog,
-    /// PX4 ULog.
-    Ulog,
-    /// ArduPilot DataFlash (`.bin`).
-    #[serde(rename = "dataflash")]
-    DataFlash,
-}
-
-/// Bytes [`LogFormat::sniff`] looks at.
-pub const SNIFF_BYTES: usize = 16;
-
-impl LogFormat {
-    /// The name in a summary: "tlog", "ulog", "dataflash".
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Tlog => "tlog",
-            Self::Ulog => "ulog",
-            Self::DataFlash => "dataflash",
-        }
-    }
-
-    /// The format of a log from its first bytes (up to [`SNIFF_BYTES`]):
-    /// ULog by its magic, DataFlash by its first record being a FMT record
-    /// (0xA3 0x95 0x80), anything else is read as a tlog, whose reader says
-    /// "not a log" when no frame checks out.
-    pub fn sniff(prefix: &[u8]) -> Self {
-        if prefix.starts_with(&ulog::MAGIC) {
-            Self::Ulog
-        } else if prefix.starts_with(&[dataflash::HEAD1, dataflash::HEAD2, dataflash::FMT_TYPE]) {
-            Self::DataFlash
-        } else {
-            Self::Tlog
-        }
-    }
-}
 
 /// What a log reader saw, in any format.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -73,8 +36,14 @@ pub struct RecordStats {
     pub by_type: BTreeMap<String, u64>,
     /// Dropouts the logger itself recorded (ULog), else 0.
     pub dropouts: u64,
-    /// Bytes read from the source.
+    /// Bytes read from the source (not in a summary).
+    #[serde(skip_serializing)]
     pub bytes: u64,
+    /// The log's duration, s, from its span as the ingest measured it
+    /// (tlog: first to last record; ULog: pyulog's, the last data
+    /// timestamp minus the header's start; DataFlash: first to largest
+    /// `TimeUS`); None from a reader alone.
+    pub duration_s: Option<f64>,
 }
 
 impl RecordStats {
@@ -113,30 +82,5 @@ impl Resync {
         }
         stats.corrupt_bytes += n as u64;
         win.consume(n);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn formats_are_told_apart_by_content() {
-        assert_eq!(
-            LogFormat::sniff(b"ULog\x01\x12\x35\x01rest"),
-            LogFormat::Ulog
-        );
-        assert_eq!(
-            LogFormat::sniff(&[0xA3, 0x95, 0x80, 0x80, 89]),
-            LogFormat::DataFlash
-        );
-        // a DataFlash record that is not FMT first, a tlog, nothing
-        assert_eq!(LogFormat::sniff(&[0xA3, 0x95, 0x81]), LogFormat::Tlog);
-        assert_eq!(
-            LogFormat::sniff(&[0, 5, 0x12, 0x34, 0, 0, 0, 0, 0xFD]),
-            LogFormat::Tlog
-        );
-        assert_eq!(LogFormat::sniff(b""), LogFormat::Tlog);
-        assert_eq!(LogFormat::sniff(b"ULog"), LogFormat::Tlog);
     }
 }
