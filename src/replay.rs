@@ -133,6 +133,9 @@ pub struct MessagesSummary {
     pub unknown_id: u64,
     /// Records whose size or payload did not match their format.
     pub undecodable: u64,
+    /// Onboard-log records of a message or topic read whose format lacks a
+    /// field needed (decoding misses, not sensor NaNs).
+    pub missing_fields: u64,
     /// Records per type (ULog: per topic, `name[multi_id]` for multi_id > 0).
     pub by_type: BTreeMap<String, u64>,
     /// Dropouts the logger recorded (ULog; 0 for the other formats).
@@ -510,6 +513,7 @@ fn summarise(
             corrupt_bytes: m.corrupt_bytes,
             unknown_id: m.unknown_id,
             undecodable: m.undecodable,
+            missing_fields: stats.decode.missing_fields,
             by_type: m.by_type.clone(),
             dropouts: m.dropouts,
             duration_s: stats.duration_s(),

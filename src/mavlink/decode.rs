@@ -66,6 +66,9 @@ pub struct DecodeCounters {
     pub before_vehicle: u64,
     /// RC messages without the configured channels.
     pub bad_reference: u64,
+    /// Onboard-log records of a message or topic massest reads whose
+    /// format lacks a field it needs (none of them becomes a sample).
+    pub missing_fields: u64,
 }
 
 /// The vehicle as its autopilot's heartbeat introduced it.

@@ -49,7 +49,9 @@ def dataflash(path):
         t = m.get_type()
         counts[t] = counts.get(t, 0) + 1
         if t == "IMU":
-            row = [int(m.TimeUS), m.GyrX, m.GyrY, m.GyrZ, m.AccX, m.AccY, m.AccZ]
+            # TimeUS, or TimeMS in ArduCopter 3.2 and 3.3
+            t = m.TimeUS if "TimeUS" in m.get_fieldnames() else m.TimeMS * 1000
+            row = [int(t), m.GyrX, m.GyrY, m.GyrZ, m.AccX, m.AccY, m.AccZ]
             if not imu:
                 imu.append(row)
             last = row

@@ -1,5 +1,7 @@
 //! DataFlash message formats (FMT records): the type characters, their
-//! sizes and scale factors exactly as pymavlink's DFReader has them.
+//! sizes and scale factors exactly as pymavlink's DFReader has them, and
+//! the time column of each: `TimeUS` (us since boot, ArduCopter 3.4 on) or
+//! `TimeMS` (ms since boot, ArduCopter 3.2 and 3.3).
 
 /// How one format character is stored and scaled.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -97,6 +99,17 @@ impl Column {
     }
 }
 
+/// Where a format keeps its time and in what unit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeColumn {
+    /// Bytes from the payload's start.
+    pub offset: usize,
+    /// Its type.
+    pub column: Column,
+    /// Microseconds per logged unit: 1 for `TimeUS`, 1000 for `TimeMS`.
+    pub us_per_unit: u64,
+}
+
 /// A message format from a FMT record.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Format {
@@ -106,8 +119,8 @@ pub struct Format {
     pub name: String,
     /// Record length with the 3-byte header, as the FMT record states it.
     pub length: usize,
-    /// The `TimeUS` column, where there is one.
-    pub time: Option<(usize, Column)>,
+    /// The time column, where the first column is one: `TimeUS` or `TimeMS`.
+    pub time: Option<TimeColumn>,
     /// The columns fill `length - 3` bytes exactly; records of a format
     /// that does not cannot be unpacked (pymavlink fails on each).
     pub consistent: bool,
@@ -145,14 +158,35 @@ impl Format {
             consistent: length >= 3 && offset == length - 3,
             columns,
         };
-        f.time = f.field("TimeUS");
+        // the first column only: 3.2's GPS has `TimeMS` second, and it is
+        // the GPS time of week, not time since boot
+        f.time = f
+            .field("TimeUS")
+            .filter(|(o, _)| *o == 0)
+            .map(|(offset, column)| TimeColumn {
+                offset,
+                column,
+                us_per_unit: 1,
+            })
+            .or_else(|| {
+                f.field("TimeMS")
+                    .filter(|(o, _)| *o == 0)
+                    .map(|(offset, column)| TimeColumn {
+                        offset,
+                        column,
+                        us_per_unit: 1000,
+                    })
+            });
         Some(f)
     }
 
-    /// A record's `TimeUS`, us since boot.
+    /// A record's time, us since boot, from its `TimeUS` or `TimeMS`
+    /// column; None for a format without one (ArduCopter 3.2's EV, MODE).
     pub fn time_us(&self, payload: &[u8]) -> Option<u64> {
-        let (o, c) = self.time?;
-        c.value_u64(payload.get(o..)?)
+        let t = self.time?;
+        t.column
+            .value_u64(payload.get(t.offset..)?)?
+            .checked_mul(t.us_per_unit)
     }
 
     /// A column by label: its offset in the payload and its kind.
@@ -198,5 +232,38 @@ mod tests {
         assert!(!Format::new(1, "X", 10, "Qf", "a,b").unwrap().consistent);
         assert!(Format::new(1, "X", 12, "Qw", "a,b").is_none());
         assert_eq!(text(b"IMU\0\0"), "IMU");
+    }
+
+    #[test]
+    fn time_comes_from_time_us_or_time_ms() {
+        // ArduCopter 3.2's IMU: TimeMS, a u32 of milliseconds
+        let old = Format::new(
+            2,
+            "IMU",
+            3 + 28,
+            "Iffffff",
+            "TimeMS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ",
+        )
+        .unwrap();
+        let mut p = 123_456u32.to_le_bytes().to_vec();
+        p.resize(28, 0);
+        assert_eq!(old.time_us(&p), Some(123_456_000));
+        let new = Format::new(
+            2,
+            "IMU",
+            3 + 8 + 24,
+            "Qffffff",
+            "TimeUS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ",
+        )
+        .unwrap();
+        let mut p = 123_456_789u64.to_le_bytes().to_vec();
+        p.resize(32, 0);
+        assert_eq!(new.time_us(&p), Some(123_456_789));
+        // ArduCopter 3.2's EV has no time column at all
+        let ev = Format::new(3, "EV", 4, "B", "Id").unwrap();
+        assert_eq!(ev.time_us(&[10]), None);
+        // 3.2's GPS: TimeMS second, the GPS time of week
+        let gps = Format::new(4, "GPS", 3 + 5, "BI", "Status,TimeMS").unwrap();
+        assert_eq!(gps.time_us(&[3, 1, 0, 0, 0]), None);
     }
 }

@@ -30,13 +30,17 @@ pub struct DataFlashRead {
     pub stats: RecordStats,
     /// What the message decoder dropped.
     pub decode: DecodeCounters,
-    /// The first record's `TimeUS` and the largest, us since boot.
+    /// The first record's time and the largest, us since boot (`TimeUS`,
+    /// or `TimeMS` x 1000).
     pub span_us: Option<(u64, u64)>,
 }
 
 /// Reads a DataFlash log and calls `on_event` with every event massest
-/// uses, in file order, with its record's `TimeUS` in us since the first
-/// record's.
+/// uses, in file order, with its record's time (`TimeUS`, or `TimeMS` in
+/// ArduCopter 3.2 and 3.3) in us since the first timed record's. A record
+/// without a time column (3.2's EV and MODE) happens at the latest time
+/// read before it, or at 0 before any: its place in the file is its time,
+/// as for pymavlink.
 pub fn read_events<R: Read>(
     r: R,
     cfg: DecoderConfig,
@@ -45,16 +49,20 @@ pub fn read_events<R: Read>(
     let mut reader = DataFlashReader::new(r);
     let mut decoder = DataFlashDecoder::new(cfg);
     let mut span: Option<(u64, u64)> = None;
+    // the latest record time, us since the first
+    let mut latest = 0;
     while let Some(item) = reader.next_item()? {
         match item {
             Item::Format(f) => decoder.defined(f),
             Item::Record { fmt, payload } => {
-                let Some(t_us) = fmt.time_us(payload) else {
-                    continue;
-                };
-                let (first, _) = *span.insert(span.map_or((t_us, t_us), |(a, b)| (a, b.max(t_us))));
-                if let Some(ev) = decoder.decode(fmt, payload, t_us) {
-                    on_event(t_us.saturating_sub(first), ev);
+                let own = fmt.time_us(payload);
+                if let Some(t_us) = own {
+                    let (first, _) =
+                        *span.insert(span.map_or((t_us, t_us), |(a, b)| (a, b.max(t_us))));
+                    latest = t_us.saturating_sub(first);
+                }
+                if let Some(ev) = decoder.decode(fmt, payload, own) {
+                    on_event(latest, ev);
                 }
             }
         }

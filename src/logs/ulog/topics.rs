@@ -12,6 +12,13 @@
 //! | manual_control_setpoint | `roll`, `pitch` (v1.14 on) or `y`, `x` (before), -1..1 | reference (sticks) |
 //! | vehicle_attitude_setpoint | `q_d[0..4]`, else `roll_body`, `pitch_body` rad | reference (attitude) |
 //! | vehicle_rates_setpoint | `roll`, `pitch` rad/s | reference (rates) |
+//!
+//! Fields are found by name in the format the log itself defines, so any
+//! field order, padding, nesting and array a writer chose reads alike. A
+//! topic massest reads whose format lacks a field it needs is not a
+//! sample: each of its records is counted in
+//! [`DecodeCounters::missing_fields`], never turned into a NaN the gate
+//! would count as a sensor fault.
 
 use super::layout::{FieldRef, Layout};
 use super::reader::Subscription;
@@ -56,6 +63,8 @@ enum Role {
     RcPwm([FieldRef; 2]),
     Pair([FieldRef; 2]),
     Quaternion([FieldRef; 4]),
+    /// A topic read whose format lacks a field needed.
+    Missing,
 }
 
 fn three(l: &Layout, base: &str) -> Option<[FieldRef; 3]> {
@@ -121,7 +130,8 @@ impl UlogDecoder {
                     accel: three(l, "accelerometer_m_s2")?,
                     clipping: l.field("accelerometer_clipping"),
                 })
-            })(),
+            })()
+            .or(Some(Role::Missing)),
             "vehicle_imu" if instance => (|| {
                 Some(Role::VehicleImu {
                     angle: three(l, "delta_angle")?,
@@ -130,26 +140,38 @@ impl UlogDecoder {
                     velocity_dt: l.field("delta_velocity_dt")?,
                     sample_t: l.field("timestamp_sample"),
                 })
-            })(),
-            "sensor_gyro" if instance => xyz(l).map(|xyz| Role::Gyro {
-                xyz,
-                sample_t: l.field("timestamp_sample"),
-            }),
-            "sensor_accel" if instance => xyz(l).map(|xyz| Role::Accel { xyz }),
-            "vehicle_status" if first => l.field("arming_state").map(Role::Armed),
-            "vehicle_land_detected" if first => l.field("landed").map(Role::Landed),
+            })()
+            .or(Some(Role::Missing)),
+            "sensor_gyro" if instance => xyz(l)
+                .map(|xyz| Role::Gyro {
+                    xyz,
+                    sample_t: l.field("timestamp_sample"),
+                })
+                .or(Some(Role::Missing)),
+            "sensor_accel" if instance => xyz(l)
+                .map(|xyz| Role::Accel { xyz })
+                .or(Some(Role::Missing)),
+            "vehicle_status" if first => l
+                .field("arming_state")
+                .map(Role::Armed)
+                .or(Some(Role::Missing)),
+            "vehicle_land_detected" if first => {
+                l.field("landed").map(Role::Landed).or(Some(Role::Missing))
+            }
             "input_rc" if first && self.cfg.reference.family() == ReferenceFamily::RcPwm => pair(
                 l,
                 &ch(self.cfg.rc_roll_channel),
                 &ch(self.cfg.rc_pitch_channel),
             )
-            .map(Role::RcPwm),
+            .map(Role::RcPwm)
+            .or(Some(Role::Missing)),
             "manual_control_setpoint"
                 if first && self.cfg.reference.family() == ReferenceFamily::Sticks =>
             {
                 pair(l, "roll", "pitch")
                     .or_else(|| pair(l, "y", "x"))
                     .map(Role::Pair)
+                    .or(Some(Role::Missing))
             }
             "vehicle_attitude_setpoint"
                 if first && self.cfg.reference.family() == ReferenceFamily::Attitude =>
@@ -161,13 +183,17 @@ impl UlogDecoder {
                     l.field("q_d[3]"),
                 ) {
                     (Some(w), Some(x), Some(y), Some(z)) => Some(Role::Quaternion([w, x, y, z])),
-                    _ => pair(l, "roll_body", "pitch_body").map(Role::Pair),
+                    _ => pair(l, "roll_body", "pitch_body")
+                        .map(Role::Pair)
+                        .or(Some(Role::Missing)),
                 }
             }
             "vehicle_rates_setpoint"
                 if first && self.cfg.reference.family() == ReferenceFamily::Rates =>
             {
-                pair(l, "roll", "pitch").map(Role::Pair)
+                pair(l, "roll", "pitch")
+                    .map(Role::Pair)
+                    .or(Some(Role::Missing))
             }
             _ => None,
         };
@@ -197,20 +223,37 @@ impl UlogDecoder {
     /// The event of one data record, if it is one massest uses.
     pub fn decode(&mut self, msg_id: u16, p: &[u8], t_us: u64) -> Option<Event> {
         let role = *self.roles.get(&msg_id)?;
-        let g = |f: &FieldRef| f.get(p).unwrap_or(f64::NAN);
-        match role {
+        match self.event(role, p, t_us) {
+            Ok(ev) => ev,
+            Err(Missing) => {
+                self.counters.missing_fields += 1;
+                None
+            }
+        }
+    }
+
+    /// The event of a record of `role`: Ok(None) for one that carries none
+    /// (another IMU, an accel record kept for its gyro, a bad RC value),
+    /// Err where a field needed is not in it.
+    fn event(&mut self, role: Role, p: &[u8], t_us: u64) -> Result<Option<Event>, Missing> {
+        let g = |f: &FieldRef| f.get(p).ok_or(Missing);
+        let g3 = |f: &[FieldRef; 3]| Ok::<_, Missing>([g(&f[0])?, g(&f[1])?, g(&f[2])?]);
+        Ok(match role {
             Role::Combined {
                 gyro,
                 accel,
                 clipping,
-            } => self.use_imu(ImuTopic::SensorCombined).then(|| {
-                Event::Imu(ImuSample {
+            } => {
+                if !self.use_imu(ImuTopic::SensorCombined) {
+                    return Ok(None);
+                }
+                Some(Event::Imu(ImuSample {
                     t_us,
-                    gyro: gyro.map(|f| g(&f)),
-                    accel: accel.map(|f| g(&f)),
-                    saturated: clipping.is_some_and(|c| g(&c) != 0.0),
-                })
-            }),
+                    gyro: g3(&gyro)?,
+                    accel: g3(&accel)?,
+                    saturated: clipping.and_then(|c| c.get(p)).is_some_and(|c| c != 0.0),
+                }))
+            }
             Role::VehicleImu {
                 angle,
                 velocity,
@@ -219,41 +262,43 @@ impl UlogDecoder {
                 sample_t,
             } => {
                 if !self.use_imu(ImuTopic::VehicleImu) {
-                    return None;
+                    return Ok(None);
                 }
-                let (da, dv) = (g(&angle_dt) * 1e-6, g(&velocity_dt) * 1e-6);
+                let (da, dv) = (g(&angle_dt)? * 1e-6, g(&velocity_dt)? * 1e-6);
                 Some(Event::Imu(ImuSample {
                     t_us: sample_t.and_then(|f| f.get_u64(p)).unwrap_or(t_us),
-                    gyro: angle.map(|f| g(&f) / da),
-                    accel: velocity.map(|f| g(&f) / dv),
+                    gyro: g3(&angle)?.map(|a| a / da),
+                    accel: g3(&velocity)?.map(|v| v / dv),
                     saturated: false,
                 }))
             }
             Role::Accel { xyz } => {
-                self.accel = Some(xyz.map(|f| g(&f)));
+                self.accel = Some(g3(&xyz)?);
                 None
             }
             Role::Gyro { xyz, sample_t } => {
                 if !self.use_imu(ImuTopic::SensorGyro) {
-                    return None;
+                    return Ok(None);
                 }
                 // a gyro record before any accel record has no pair yet
-                let accel = self.accel?;
+                let Some(accel) = self.accel else {
+                    return Ok(None);
+                };
                 Some(Event::Imu(ImuSample {
                     t_us: sample_t.and_then(|f| f.get_u64(p)).unwrap_or(t_us),
-                    gyro: xyz.map(|f| g(&f)),
+                    gyro: g3(&xyz)?,
                     accel,
                     saturated: false,
                 }))
             }
-            Role::Armed(f) => Some(Event::Armed(g(&f) == 2.0)),
-            Role::Landed(f) => Some(Event::Landed(g(&f) != 0.0)),
+            Role::Armed(f) => Some(Event::Armed(g(&f)? == 2.0)),
+            Role::Landed(f) => Some(Event::Landed(g(&f)? != 0.0)),
             Role::RcPwm([r, q]) => {
                 let (lo, hi) = (f64::from(self.cfg.rc_min_us), f64::from(self.cfg.rc_max_us));
-                let (r, q) = (g(&r), g(&q));
+                let (r, q) = (g(&r)?, g(&q)?);
                 if r == 0.0 || q == 0.0 || !r.is_finite() || !q.is_finite() {
                     self.counters.bad_reference += 1;
-                    return None;
+                    return Ok(None);
                 }
                 Some(Event::Reference {
                     roll: stick_of_pwm(r, lo, hi),
@@ -261,13 +306,71 @@ impl UlogDecoder {
                 })
             }
             Role::Pair([r, q]) => Some(Event::Reference {
-                roll: g(&r),
-                pitch: g(&q),
+                roll: g(&r)?,
+                pitch: g(&q)?,
             }),
             Role::Quaternion(q) => {
-                let (roll, pitch) = roll_pitch_of_quat(q.map(|f| g(&f)));
+                let (roll, pitch) =
+                    roll_pitch_of_quat([g(&q[0])?, g(&q[1])?, g(&q[2])?, g(&q[3])?]);
                 Some(Event::Reference { roll, pitch })
             }
+            Role::Missing => return Err(Missing),
+        })
+    }
+}
+
+/// A field needed is not in the record's format (or payload).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Missing;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::logs::ulog::layout::parse_format;
+    use crate::settings;
+    use std::sync::Arc;
+
+    fn sub(def: &str) -> Subscription {
+        let (name, fields) = parse_format(def).unwrap();
+        let formats = HashMap::from([(name.clone(), fields)]);
+        Subscription {
+            layout: Arc::new(Layout::flatten(&name, &formats).unwrap()),
+            key: name.clone(),
+            name,
+            multi_id: 0,
         }
+    }
+
+    #[test]
+    fn a_topic_lacking_a_needed_field_is_a_counted_miss_not_a_nan() {
+        let mut d = UlogDecoder::new(settings::reader(&settings::defaults()).decoder);
+        // sensor_combined without its accelerometer, vehicle_status without arming_state
+        let imu = sub("sensor_combined:uint64_t timestamp;float[3] gyro_rad;");
+        let status = sub("vehicle_status:uint64_t timestamp;uint8_t nav_state;");
+        d.subscribed(0, &imu);
+        d.subscribed(1, &status);
+        assert_eq!(d.decode(0, &[0u8; 20], 5), None);
+        assert_eq!(d.decode(1, &[0u8; 9], 5), None);
+        assert_eq!(d.counters.missing_fields, 2);
+        assert_eq!(d.counters.other_imu_source, 0);
+        // the fields in another order than PX4's read by name
+        let imu = sub(
+            "sensor_combined:float[3] accelerometer_m_s2;uint8_t[4] _padding0;float[3] gyro_rad;uint64_t timestamp;",
+        );
+        d.subscribed(2, &imu);
+        let mut p = Vec::new();
+        for v in [0.0f32, 0.0, -9.81] {
+            p.extend_from_slice(&v.to_le_bytes());
+        }
+        p.extend_from_slice(&[0; 4]);
+        for v in [0.1f32, 0.2, 0.3] {
+            p.extend_from_slice(&v.to_le_bytes());
+        }
+        p.extend_from_slice(&7u64.to_le_bytes());
+        let Some(Event::Imu(s)) = d.decode(2, &p, 7) else {
+            panic!("no sample");
+        };
+        assert!((s.gyro[2] - 0.3).abs() < 1e-7 && (s.accel[2] + 9.81).abs() < 1e-6);
+        assert_eq!(d.counters.missing_fields, 2);
     }
 }

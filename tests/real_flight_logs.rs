@@ -1,0 +1,174 @@
+//! The sixteen real flights of the shared data (ten ArduPilot DataFlash
+//! logs, ArduCopter 3.2 to 4.5; six PX4 ULogs, v1.9 to v1.16; not
+//! committed: read from `../shared/data/real-flight-logs/` beside the
+//! checkout, and a missing file fails the test): every record counted per
+//! message name and topic exactly as pymavlink's DFReader and pyulog count
+//! them (`tests/data/real_flight_logs_counts.json`, made by
+//! `tests/data/make_real_flight_counts.py`), every log replayed without an
+//! error, and none raising an alert or a change, uncalibrated or with a
+//! calibration from a simulated flight.
+
+use massest::calibration::Calibration;
+use massest::detect::Severity;
+use massest::mavlink::flight_log::{LogOptions, write_flight};
+use massest::replay::{ReplayConfig, Summary, replay};
+use massest::settings;
+use massest::sim::{Scenario, simulate};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+fn dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real-flight-logs")
+}
+
+fn expected() -> serde_json::Value {
+    serde_json::from_str(include_str!("data/real_flight_logs_counts.json")).unwrap()
+}
+
+/// A calibration from a simulated 455 g flight (the paper's vehicle).
+fn simulated_calibration() -> Calibration {
+    let mut s = Scenario::paper(0.455, 1).with_duration(30.0);
+    s.pitch = true;
+    let mut bytes = Vec::new();
+    write_flight(&mut bytes, &s, &simulate(&s), &LogOptions::default()).unwrap();
+    let d = settings::defaults();
+    massest::calibrate::calibrate(
+        vec![("ref".to_string(), 0.455, &bytes[..])],
+        &settings::calibrate(&d, None),
+        &settings::driver(&d),
+        0,
+    )
+    .unwrap()
+}
+
+fn run(name: &str, cfg: &ReplayConfig, cal: Option<&Calibration>) -> Summary {
+    let path = dir().join(name);
+    let bytes = std::fs::read(&path)
+        .unwrap_or_else(|e| panic!("{}: {e} (the shared real flight logs)", path.display()));
+    replay(&bytes[..], name, cfg, cal, |_| {}).unwrap()
+}
+
+/// No payload warning, no LAND NOW, no change: the one notice allowed is
+/// the detector's INFO that the flight manoeuvres too little for a mass
+/// of the wanted precision (true of these flights; not a mass alert).
+fn no_alert(s: &Summary, what: &str) {
+    assert!(
+        !matches!(s.status.as_str(), "error" | "not_a_log"),
+        "{what}: {} ({})",
+        s.status,
+        s.note
+    );
+    for a in &s.alerts {
+        assert!(
+            a.severity == Severity::Info && a.text == "Mass estimator: too little manoeuvring",
+            "{what}: alert {a:?}"
+        );
+    }
+    assert!(s.changes.is_empty(), "{what}: changes {:?}", s.changes);
+    assert_eq!(s.messages.missing_fields, 0, "{what}");
+    assert_eq!(s.samples.rejected["nan"], 0, "{what}");
+}
+
+/// GIVEN each of the sixteen real logs WHEN replayed uncalibrated and
+/// calibrated THEN its records are counted as the Python readers count
+/// them, and nothing is alerted.
+#[test]
+fn sixteen_real_flights_are_read_as_pymavlink_and_pyulog_read_them_and_raise_no_alert() {
+    let exp = expected();
+    let logs = exp["logs"].as_object().unwrap();
+    assert_eq!(logs.len(), 16, "the expected counts cover the 16 flights");
+    let on_disk = std::fs::read_dir(dir())
+        .unwrap_or_else(|e| panic!("{}: {e}", dir().display()))
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n != "README.md")
+        .count();
+    assert_eq!(on_disk, 16, "{}", dir().display());
+    let cfg = settings::replay(&settings::defaults());
+    let cal = simulated_calibration();
+    let names: Vec<&String> = logs.keys().collect();
+    // two threads: the machine's cores, the 35 MB read twice in reasonable time
+    let half = names.len().div_ceil(2);
+    std::thread::scope(|sc| {
+        for part in names.chunks(half) {
+            let (cfg, cal, logs) = (&cfg, &cal, logs);
+            sc.spawn(move || {
+                for name in part {
+                    let e = &logs[name.as_str()];
+                    let s = run(name, cfg, None);
+                    assert_eq!(s.format, e["format"].as_str().unwrap(), "{name}");
+                    let by_type: BTreeMap<String, u64> =
+                        serde_json::from_value(e["by_type"].clone()).unwrap();
+                    assert_eq!(s.messages.by_type, by_type, "{name}");
+                    assert_eq!(s.messages.read, by_type.values().sum::<u64>(), "{name}");
+                    if s.format == "ulog" {
+                        assert_eq!(
+                            s.messages.dropouts,
+                            e["dropouts"].as_u64().unwrap(),
+                            "{name}"
+                        );
+                        let d = s.messages.duration_s.unwrap();
+                        let want = e["duration_s"].as_f64().unwrap();
+                        assert!((d - want).abs() < 1e-3, "{name}: {d} s, pyulog {want} s");
+                    }
+                    // every log has an IMU stream massest reads
+                    assert_ne!(s.status, "no_imu", "{name}: {}", s.note);
+                    assert!(s.imu_rate_hz.is_some(), "{name}");
+                    no_alert(&s, &format!("{name}, uncalibrated"));
+                    let c = run(name, cfg, Some(cal));
+                    no_alert(&c, &format!("{name}, calibrated"));
+                    assert_eq!(c.messages, s.messages, "{name}");
+                }
+            });
+        }
+    });
+}
+
+/// GIVEN the ArduCopter 3.2 and 3.3 logs (`TimeMS` columns, EV without a
+/// time) WHEN replayed THEN the IMU is read at its logged rate, the log
+/// spans what the README says, and the airborne part (EV 28 to EV 18) is
+/// flown: samples reach the estimators.
+#[test]
+fn arducopter_3_2_and_3_3_logs_are_read_with_their_time_ms_clock() {
+    let cfg = settings::replay(&settings::defaults());
+    // file, duration s (the README's), IMU Hz
+    for (name, duration, hz) in [
+        ("erle-pxf_2014-11-10_103.BIN", 211.6, 50.0),
+        ("erle-pxf_2014-11-26_181.BIN", 124.4, 50.0),
+        ("erle-pxf_2014-12-05_218.BIN", 335.0, 50.0),
+        ("peterbarker_1.BIN", 847.3, 50.0),
+        ("peterbarker_3.BIN", 144.9, 47.6),
+    ] {
+        let s = run(name, &cfg, None);
+        let d = s.messages.duration_s.unwrap();
+        assert!((d - duration).abs() < 0.1, "{name}: {d} s");
+        let r = s.imu_rate_hz.unwrap();
+        assert!((r - hz).abs() < 1.0, "{name}: {r} Hz");
+        assert!(s.samples.used > 1000, "{name}: {} used", s.samples.used);
+        assert_eq!(s.status, "no_calibration", "{name}: {}", s.note);
+    }
+}
+
+/// GIVEN a 3.2 log with IMU and IMU2 (no `I` column), and a 4.5 log of
+/// IMU records numbered by `I` WHEN `input.imu_instance` picks one THEN
+/// each reads its own records, the others counted as another IMU source.
+#[test]
+fn the_imu_instance_picks_imu_or_imu2_or_the_i_column() {
+    let other = |name: &str, instance: u8| {
+        let mut c = settings::defaults();
+        c.input.imu_instance = instance;
+        let s = run(name, &settings::replay(&c), None);
+        assert!(s.imu_rate_hz.is_some(), "{name} instance {instance}");
+        s.samples.rejected["other_imu_source"]
+    };
+    let exp = expected();
+    let n = |name: &str, t: &str| exp["logs"][name]["by_type"][t].as_u64().unwrap();
+    let old = "peterbarker_3.BIN";
+    assert_eq!(other(old, 0), n(old, "IMU2"));
+    assert_eq!(other(old, 1), n(old, "IMU"));
+    // three IMUs in one message: each record is one instance's
+    let new = "quiver-pt1_f001_00000087.BIN";
+    let total = n(new, "IMU");
+    let own: u64 = (0..3).map(|i| total - other(new, i)).sum();
+    assert_eq!(own, total);
+    assert!(other(new, 0) < total);
+}
