@@ -26,6 +26,28 @@ pub struct ReaderConfig {
     pub min_rate_hz: f64,
     /// Above this IMU rate nothing is estimated (a broken clock), Hz.
     pub max_rate_hz: f64,
+    /// The part of a log replayed (`replay --from --to`); None: all of it
+    /// (always, live).
+    pub range: Option<LogRange>,
+}
+
+/// A part of a log, in log time (`t_s`): the IMU samples outside it are
+/// dropped before the gate, as if the log had been cut there. The
+/// vehicle's state (armed, landed, the latest pilot reference) is still
+/// followed from the start, as the autopilot knew it at the cut.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LogRange {
+    /// From, s (inclusive).
+    pub from_s: f64,
+    /// To, s (exclusive); None: to the end.
+    pub to_s: Option<f64>,
+}
+
+impl LogRange {
+    /// Whether log time `t_s` is in the range.
+    pub fn contains(&self, t_s: f64) -> bool {
+        t_s >= self.from_s && self.to_s.is_none_or(|to| t_s < to)
+    }
 }
 
 /// One gated flight sample.
@@ -118,6 +140,8 @@ pub struct Ingest {
     pub used: u64,
     /// In-flight samples not passed on because the rate is out of range.
     pub rate_out_of_range: u64,
+    /// IMU samples outside the replayed range ([`ReaderConfig::range`]).
+    pub outside_range: u64,
     armed: bool,
     ever_armed: bool,
     t0_us: Option<u64>,
@@ -132,6 +156,7 @@ impl Ingest {
             cfg,
             used: 0,
             rate_out_of_range: 0,
+            outside_range: 0,
             armed: false,
             ever_armed: false,
             t0_us: None,
@@ -173,6 +198,10 @@ impl Ingest {
             Event::Reference { roll, pitch } => {
                 self.gate.set_reference(roll, pitch);
                 Ingested::Other
+            }
+            Event::Imu(_) if self.cfg.range.is_some_and(|r| !r.contains(t_s)) => {
+                self.outside_range += 1;
+                Ingested::Imu
             }
             Event::Imu(s) => {
                 let t0 = *self.t0_us.get_or_insert(s.t_us);
@@ -233,6 +262,8 @@ pub struct LogStats {
     pub rejects: Rejects,
     /// In-flight samples not used because the IMU rate is out of range.
     pub rate_out_of_range: u64,
+    /// IMU samples outside the replayed range.
+    pub outside_range: u64,
     /// Samples passed on.
     pub used: u64,
     /// Measured IMU rate, Hz.
@@ -292,6 +323,7 @@ impl<F: FnMut(Input)> Feed<'_, F> {
             decode,
             rejects: i.gate.rejects,
             rate_out_of_range: i.rate_out_of_range,
+            outside_range: i.outside_range,
             used: i.used,
             imu_rate_hz: i.gate.period_s().map(|p| 1.0 / p),
             span_us,

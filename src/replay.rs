@@ -8,7 +8,9 @@ use crate::calibration::{AXES, Calibration};
 use crate::detect::{Alert, Severity};
 use crate::driver::{Driver, DriverConfig, Event, Input};
 use crate::estimate::Method;
-pub use crate::ingest::{FlightSample, Ingest, Ingested, LogStats, ReaderConfig, read_log};
+pub use crate::ingest::{
+    FlightSample, Ingest, Ingested, LogRange, LogStats, ReaderConfig, read_log,
+};
 use crate::logs::LogFormat;
 use crate::pipeline::{Output, Pipeline};
 use serde::Serialize;
@@ -223,6 +225,9 @@ pub struct Summary {
     pub messages: MessagesSummary,
     /// Samples.
     pub samples: SamplesSummary,
+    /// The part of the log replayed (`--from`, `--to`), where not all of it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub range: Option<LogRange>,
 }
 
 impl Summary {
@@ -245,6 +250,7 @@ impl Summary {
             alerts: Vec::new(),
             messages: MessagesSummary::default(),
             samples: SamplesSummary::default(),
+            range: None,
         }
     }
 
@@ -320,6 +326,13 @@ fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (&'static st
     }
     match (&o.setup_error, stats.imu_rate_hz, o.pipeline, o.last) {
         (Some(e), _, _, _) => ("error", format!("pipeline: {e}")),
+        (_, None, _, _) if stats.outside_range > 0 => (
+            "no_imu",
+            format!(
+                "no IMU sample in the range replayed (--from, --to): {} outside it",
+                stats.outside_range
+            ),
+        ),
         (_, None, _, _) => ("no_imu", "no IMU stream from the vehicle".to_string()),
         (_, Some(hz), None, _) if hz < lo || hz > hi => (
             "imu_rate_too_low",
@@ -475,6 +488,7 @@ fn summarise(
         ("no_reference", r.no_reference),
         ("clock_restart", r.clock_restart),
         ("rate_out_of_range", stats.rate_out_of_range),
+        ("outside_range", stats.outside_range),
         ("other_system", d.other_system),
         ("other_imu_source", d.other_imu_source),
         ("before_vehicle", d.before_vehicle),
@@ -522,5 +536,6 @@ fn summarise(
             used: stats.used,
             rejected,
         },
+        range: cfg.reader.range,
     }
 }

@@ -73,6 +73,7 @@ pub fn reader(cfg: &Config) -> ReaderConfig {
         },
         min_rate_hz: i.min_rate_hz,
         max_rate_hz: i.max_rate_hz,
+        range: None,
     }
 }
 

@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use massest::calibration::Calibration;
-use massest::replay::{ReplayConfig, Row, Summary, replay};
+use massest::replay::{LogRange, ReplayConfig, Row, Summary, replay};
 use rayon::prelude::*;
 use std::io::{IsTerminal, Read, Write};
 use std::path::{Path, PathBuf};
@@ -47,6 +47,35 @@ pub struct Args {
     /// Configuration file.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Replay from this log time on, s (`t_s`, as in the outputs): the IMU
+    /// samples before are dropped, as if the log were cut there.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub from: Option<f64>,
+    /// Replay up to this log time, s.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub to: Option<f64>,
+}
+
+/// The part of the logs `--from` and `--to` ask for; a usage error for a
+/// negative or non-finite time, or `--from` not before `--to`.
+fn range(from: Option<f64>, to: Option<f64>) -> Result<Option<LogRange>, UsageError> {
+    for (flag, v) in [("--from", from), ("--to", to)] {
+        if let Some(v) = v.filter(|v| !v.is_finite() || *v < 0.0) {
+            return Err(UsageError(format!(
+                "{flag} {v}: a log time in seconds, 0 or more"
+            )));
+        }
+    }
+    match (from, to) {
+        (None, None) => Ok(None),
+        (Some(f), Some(t)) if f >= t => Err(UsageError(format!(
+            "--from {f} is not before --to {t}: nothing to replay"
+        ))),
+        (f, t) => Ok(Some(LogRange {
+            from_s: f.unwrap_or(0.0),
+            to_s: t,
+        })),
+    }
 }
 
 /// A reader that moves a progress bar.
@@ -240,9 +269,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             check_not_an_input(flag, p, &a.files)?;
         }
     }
+    let range = range(a.from, a.to)?;
     let cfg = settings::load(a.config.as_deref())?;
     let cal = load_calibration(a.calibration.as_deref(), &cfg.calibration.path)?;
-    let rcfg = settings::replay(&cfg);
+    let mut rcfg = settings::replay(&cfg);
+    rcfg.reader.range = range;
     let total: u64 = a
         .files
         .iter()
