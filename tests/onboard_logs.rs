@@ -6,7 +6,8 @@
 //! jump) read without a panic, counted, and raising no alert.
 
 use massest::calibration::Calibration;
-use massest::logs::simulated::{write_dataflash, write_ulog};
+use massest::logs::simulated::{write_dataflash, write_ulog, write_ulog_in_order};
+use massest::logs::ulog::writer::FieldOrder;
 use massest::mavlink::flight_log::{LogOptions, write_flight};
 use massest::replay::{ReplayConfig, Summary, replay};
 use massest::settings;
@@ -224,6 +225,50 @@ fn each_reference_source_reads_its_onboard_equivalent() {
             s.alerts.iter().all(|a| !a.text.starts_with("LAND")),
             "{fmt:?} {source}"
         );
+    }
+}
+
+/// GIVEN the same flight as a ULog twice, once in PX4's field order and
+/// once with every format's fields shuffled (padding and arrays moved;
+/// `valid` and `data_source` before `roll`, `timestamp` anywhere), and a
+/// payload change WHEN each is replayed, with every reference source a
+/// ULog carries THEN the two summaries are identical but for the file name.
+#[test]
+fn a_ulog_reads_the_same_whatever_its_field_order() {
+    let mut s = Scenario::paper(0.51, 4).with_duration(45.0);
+    s.pitch = true;
+    s.payload = Some(PayloadStep {
+        at_s: 25.0,
+        kg: 0.1,
+    });
+    let f = simulate(&s);
+    let o = LogOptions::default();
+    let write = |order| {
+        let mut out = Vec::new();
+        write_ulog_in_order(&mut out, &s, &f, &o, order).unwrap();
+        out
+    };
+    let px4 = write(FieldOrder::AsGiven);
+    let cal = calibrate(&log(Fmt::Tlog, 0.455, 1, 30.0, None), 0.455);
+    for seed in [1, 2, 3] {
+        let shuffled = write(FieldOrder::Shuffled(seed));
+        assert_ne!(shuffled, px4, "seed {seed}: the layout differs");
+        for source in [
+            "rcin",
+            "manual_control_setpoint",
+            "vehicle_attitude_setpoint",
+        ] {
+            let mut c = settings::defaults();
+            c.input.reference_source = serde_json::from_value(serde_json::json!(source)).unwrap();
+            let cfg = settings::replay(&c);
+            let a = replay(&px4[..], "px4.ulg", &cfg, Some(&cal), |_| {}).unwrap();
+            let mut b = replay(&shuffled[..], "shuffled.ulg", &cfg, Some(&cal), |_| {}).unwrap();
+            assert_eq!(a.status, "ok", "{source}: {}", a.note);
+            assert!(!a.changes.is_empty(), "{source}");
+            assert_eq!(b.file, "shuffled.ulg");
+            b.file = a.file.clone();
+            assert_eq!(a, b, "seed {seed}, {source}");
+        }
     }
 }
 

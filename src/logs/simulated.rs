@@ -11,7 +11,7 @@
 //! | RC_CHANNELS 50 Hz | input_rc `values`, manual_control_setpoint sticks, vehicle_attitude_setpoint `q_d` | RCIN `C1..C14`, ATT `DesRoll`, `DesPitch` (deg) |
 
 use crate::logs::dataflash::writer::DataFlashWriter;
-use crate::logs::ulog::writer::{Fields, UlogWriter};
+use crate::logs::ulog::writer::{FieldOrder, Fields, UlogWriter};
 use crate::mavlink::dialect::{MavMessage, RAW_IMU_DATA, RC_CHANNELS_DATA};
 use crate::mavlink::flight_log::{
     BOOT_OFFSET_US, LogOptions, STICK_RAD, flight_messages, is_armed, takeoff_s,
@@ -71,7 +71,19 @@ pub fn write_ulog<W: Write>(
     flight: &Flight,
     opts: &LogOptions,
 ) -> io::Result<f64> {
-    let mut log = UlogWriter::new(w, BOOT_OFFSET_US)?;
+    write_ulog_in_order(w, scenario, flight, opts, FieldOrder::AsGiven)
+}
+
+/// [`write_ulog`] with every format's fields laid out in `order` (the
+/// same flight, the same values; only the layout differs).
+pub fn write_ulog_in_order<W: Write>(
+    w: W,
+    scenario: &Scenario,
+    flight: &Flight,
+    opts: &LogOptions,
+    order: FieldOrder,
+) -> io::Result<f64> {
+    let mut log = UlogWriter::with_field_order(w, BOOT_OFFSET_US, order)?;
     log.info("char[3] sys_name", b"PX4")?;
     log.info("char[11] ver_hw", b"MASSEST_SIM")?;
     for f in ULOG_FORMATS {

@@ -219,6 +219,11 @@ impl Layout {
     pub fn field(&self, name: &str) -> Option<FieldRef> {
         self.fields.get(name).copied()
     }
+
+    /// Every field by its flattened name, in no particular order.
+    pub fn fields(&self) -> impl Iterator<Item = (&str, FieldRef)> {
+        self.fields.iter().map(|(n, f)| (n.as_str(), *f))
+    }
 }
 
 /// Scalars in `ty` flattened, stopping as soon as they exceed [`MAX_SIZE`].
