@@ -172,3 +172,25 @@ fn the_imu_instance_picks_imu_or_imu2_or_the_i_column() {
     assert_eq!(own, total);
     assert!(other(new, 0) < total);
 }
+
+/// GIVEN the ArduCopter 4.5 logs, opened after their arming (no EV 10, no
+/// ARM 1: AUTO_ARMED, EV 15, is their first sign of it) WHEN replayed with
+/// the IMU rate floor below their 25 Hz THEN their flight is found
+/// (samples reach the estimators), and nothing is alerted.
+#[test]
+fn logs_opened_after_arming_are_armed_from_auto_armed() {
+    let mut c = settings::defaults();
+    c.input.min_rate_hz = 20.0;
+    let cfg = settings::replay(&c);
+    for name in [
+        "quiver-pt1_f001_00000087.BIN",
+        "quiver-pt1_f002_00000090.BIN",
+        "quiver-pt1_f006_00000108.BIN",
+        "quiver-pt1_f006_00000130.BIN",
+    ] {
+        let s = run(name, &cfg, None);
+        assert_eq!(s.status, "no_calibration", "{name}: {}", s.note);
+        assert!(s.samples.used > 2000, "{name}: {}", s.samples.used);
+        no_alert(&s, name);
+    }
+}

@@ -4,7 +4,7 @@
 //! | message | fields | event |
 //! | --- | --- | --- |
 //! | IMU (instance `I` = `input.imu_instance`; IMU2, IMU3 in logs without `I`) | `GyrX..Z` rad/s, `AccX..Z` m/s^2, `TimeUS` us (`TimeMS` ms in ArduCopter 3.2, 3.3) | IMU sample |
-//! | EV | `Id` 10 armed, 11 disarmed, 18 land complete, 28 not landed (the same ids from 3.2 on) | armed, landed |
+//! | EV | `Id` 10 armed, 15 auto-armed (so armed), 11 disarmed, 18 land complete, 28 not landed (the same ids from 3.2 on) | armed, landed |
 //! | ARM | `ArmState` (1 armed, 0 disarmed) | armed |
 //! | RCIN | `C<n>` PWM us of the roll and pitch channels | reference (RC family) |
 //! | ATT | `DesRoll`, `DesPitch` deg | reference (attitude family), rad |
@@ -162,6 +162,10 @@ impl DataFlashDecoder {
             }
             Role::Event(id) => match v(&id)? as i64 {
                 10 => Some(Event::Armed(true)),
+                // AUTO_ARMED: ArduCopter sets it only with the motors armed,
+                // so a log opened after its arming (no EV 10, no ARM 1:
+                // the 4.5 logs here) is armed from it
+                15 => Some(Event::Armed(true)),
                 11 => Some(Event::Armed(false)),
                 18 => Some(Event::Landed(true)),
                 28 => Some(Event::Landed(false)),
@@ -264,6 +268,7 @@ mod tests {
         d.defined(&ev);
         assert_eq!(d.decode(&ev, &[57], None), None);
         assert_eq!(d.decode(&ev, &[28], None), Some(Event::Landed(false)));
+        assert_eq!(d.decode(&ev, &[15], None), Some(Event::Armed(true)));
         assert_eq!(d.counters.missing_fields, 3);
     }
 }
