@@ -8,7 +8,7 @@ use crate::calibration::{AXES, Calibration};
 use crate::detect::{Alert, Severity};
 use crate::driver::{Driver, DriverConfig, Event};
 use crate::estimate::Method;
-pub use crate::ingest::{Ingest, Ingested, LogStats, ReaderConfig, read_log};
+pub use crate::ingest::{Ingest, Ingested, LogRange, LogStats, ReaderConfig, read_log};
 use crate::logs::{LogFormat, RecordStats};
 use crate::pipeline::{Output, Pipeline};
 use crate::sample::Input;
@@ -265,6 +265,9 @@ pub struct Summary {
     pub messages: RecordStats,
     /// Samples.
     pub samples: SamplesSummary,
+    /// The part of the log replayed (`--from`, `--to`), where not all of it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub range: Option<LogRange>,
 }
 
 impl Summary {
@@ -287,6 +290,7 @@ impl Summary {
             alerts: Vec::new(),
             messages: RecordStats::default(),
             samples: SamplesSummary::default(),
+            range: None,
         }
     }
 
@@ -367,6 +371,13 @@ fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (FileStatus,
     }
     match (&o.setup_error, stats.imu_rate_hz, o.pipeline, o.last) {
         (Some(e), _, _, _) => (FileStatus::Error, format!("pipeline: {e}")),
+        (_, None, _, _) if stats.outside_range > 0 => (
+            FileStatus::NoImu,
+            format!(
+                "no IMU sample in the range replayed (--from, --to): {} outside it",
+                stats.outside_range
+            ),
+        ),
         (_, None, _, _) => (FileStatus::NoImu, "no IMU stream from the vehicle".to_string()),
         (_, Some(hz), None, _) if hz < lo || hz > hi => (
             FileStatus::ImuRateTooLow,
@@ -522,6 +533,7 @@ fn summarise(
         ("no_reference", r.no_reference),
         ("clock_restart", r.clock_restart),
         ("rate_out_of_range", stats.rate_out_of_range),
+        ("outside_range", stats.outside_range),
         ("other_system", d.other_system),
         ("other_imu_source", d.other_imu_source),
         ("before_vehicle", d.before_vehicle),
@@ -558,6 +570,7 @@ fn summarise(
             used: stats.used,
             rejected,
         },
+        range: cfg.reader.range,
     }
 }
 

@@ -5,9 +5,9 @@
 //! docs/segments.sh's two overrides (limit 0.55 kg, payload step 0.04 kg).
 
 use massest::calibrate::{CalibrateConfig, Capture, from_ratios};
-use massest::estimate::fuse::Gaussian;
 use massest::detect::Severity;
 use massest::drag_law::{DragLaw, MassEstimate};
+use massest::estimate::fuse::Gaussian;
 use massest::pipeline::{Output, Pipeline, PipelineConfig};
 use massest::sample::{AxisSample, AxisSeries};
 use massest::settings;

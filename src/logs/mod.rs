@@ -31,6 +31,10 @@ pub struct RecordStats {
     /// Records read whose payload did not decode (MAVLink), or whose size
     /// did not match their format (ULog, DataFlash).
     pub undecodable: u64,
+    /// Onboard-log records of a message or topic read whose format lacks a
+    /// field needed (decoding misses, not sensor NaNs), as the ingest's
+    /// decoder counted them; 0 from a reader alone.
+    pub missing_fields: u64,
     /// Records per type: MAVLink message name, ULog topic (`name`, or
     /// `name[multi_id]` for multi_id > 0), DataFlash message name.
     pub by_type: BTreeMap<String, u64>,
