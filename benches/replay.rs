@@ -3,7 +3,8 @@
 //! tlog, a PX4 ULog and an ArduPilot DataFlash log: parse only (the
 //! format's reader), read to gated samples (reader, decoder, gate), and the
 //! full pipeline with estimation. Elements are IMU samples, so the formats
-//! compare per sample (docs/flight-logs.md).
+//! compare per sample (docs/flight-logs.md); each group prints its
+//! records a run, the conversion to records (messages) a second.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use massest::logs::dataflash::DataFlashReader;
@@ -51,6 +52,11 @@ fn benches(c: &mut Criterion) {
     let samples = ((f.roll.len() as f64 * s.ts + 2.0 * o.ground_s) / s.ts).round() as u64;
     let cfg = massest::settings::replay(&massest::settings::defaults());
     for (name, log) in &logs {
+        // the conversion to records (MAVLink messages for the tlog) a second
+        eprintln!(
+            "replay_{name}: {} records, {samples} IMU samples a run",
+            parse(name, log)
+        );
         let mut g = c.benchmark_group(format!("replay_{name}"));
         g.throughput(Throughput::Elements(samples));
         g.sample_size(20);

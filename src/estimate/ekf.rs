@@ -21,7 +21,7 @@
 //! input skipped and counted. `update` allocates nothing.
 
 use crate::model::G;
-use nalgebra::{Matrix3, RowVector3, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 /// Tuning of the EKF.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -132,16 +132,21 @@ impl Ekf {
             return self.status(0.0, 0.0, false);
         }
         let (v, a) = (self.x[0], self.x[2]);
-        let h = RowVector3::new(a, 0.0, v);
         let innovation = accel - a * v;
-        let s = (h * self.p * h.transpose())[0] + self.cfg.r;
+        // H = (a, 0, v): the products below are the matrix products of the
+        // module docs term by term, in the same order, with the terms that
+        // are a product with a structural zero of H (or of I - K H) left
+        // out; adding them added an exact zero. (The general 3x3 products
+        // were a tenth of a replay.)
+        let p = &self.p;
+        let hp = |j: usize| a * p[(0, j)] + v * p[(2, j)];
+        let s = (hp(0) * a + hp(2) * v) + self.cfg.r;
         let test_ratio = innovation * innovation / s;
         let fused = test_ratio <= self.cfg.gate_sigma * self.cfg.gate_sigma && s > 0.0;
         if fused {
-            let k = self.p * h.transpose() / s;
+            let k = Vector3::from_fn(|i, _| (p[(i, 0)] * a + p[(i, 2)] * v) / s);
             self.x += k * innovation;
-            let ikh = Matrix3::identity() - k * h;
-            self.p = ikh * self.p * ikh.transpose() + k * self.cfg.r * k.transpose();
+            self.p = joseph(&self.p, &k, a, v, self.cfg.r);
             self.fused += 1;
         } else {
             self.gated += 1;
@@ -150,10 +155,11 @@ impl Ekf {
         self.status(innovation, test_ratio, fused)
     }
 
-    fn predict(&mut self, gyro: f64) {
+    /// The Jacobian `F` of the propagation at the current state.
+    fn jacobian(&self) -> Matrix3<f64> {
         let ts = self.cfg.ts;
         let (v, phi, a) = (self.x[0], self.x[1], self.x[2]);
-        let f = Matrix3::new(
+        Matrix3::new(
             1.0 - ts * a,
             ts * G * phi.cos(),
             -ts * v,
@@ -163,10 +169,15 @@ impl Ekf {
             0.0,
             0.0,
             1.0,
-        );
+        )
+    }
+
+    fn predict(&mut self, gyro: f64) {
+        let ts = self.cfg.ts;
+        let (v, phi, a) = (self.x[0], self.x[1], self.x[2]);
+        let f = self.jacobian();
         self.x = Vector3::new(v + ts * (G * phi.sin() - a * v), phi + ts * gyro, a);
-        self.p = f * self.p * f.transpose() + self.q;
-        self.p = (self.p + self.p.transpose()) * 0.5;
+        self.p = propagate(&self.p, &f, &self.q);
         self.x[2] = self.x[2].clamp(self.cfg.a_range.0, self.cfg.a_range.1);
         let (lo, hi) = self.cfg.var_a_range;
         if self.p[(2, 2)] < lo || self.p[(2, 2)] > hi {
@@ -202,6 +213,60 @@ impl Ekf {
             fused,
         }
     }
+}
+
+/// The Joseph form `(I - K H) P (I - K H)' + K R K'` for `H = (a, 0, v)`.
+/// Column 1 of `I - K H` is that of `I`: its products are left out where
+/// they are zero and taken as the plain entry where they are one.
+fn joseph(p: &Matrix3<f64>, k: &Vector3<f64>, a: f64, v: f64, r: f64) -> Matrix3<f64> {
+    let m = |i: usize, j: usize| {
+        let one = if i == j { 1.0 } else { 0.0 };
+        match j {
+            0 => one - k[i] * a,
+            2 => one - k[i] * v,
+            _ => one,
+        }
+    };
+    // T = (I - K H) P
+    let t = Matrix3::from_fn(|i, j| {
+        if i == 1 {
+            (m(1, 0) * p[(0, j)] + p[(1, j)]) + m(1, 2) * p[(2, j)]
+        } else {
+            m(i, 0) * p[(0, j)] + m(i, 2) * p[(2, j)]
+        }
+    });
+    // T (I - K H)' + (K R) K'
+    Matrix3::from_fn(|i, j| {
+        let u = if j == 1 {
+            (t[(i, 0)] * m(1, 0) + t[(i, 1)]) + t[(i, 2)] * m(1, 2)
+        } else {
+            t[(i, 0)] * m(j, 0) + t[(i, 2)] * m(j, 2)
+        };
+        u + (k[i] * r) * k[j]
+    })
+}
+
+/// `F P F' + Q`, symmetrised, for `F` of the module docs (rows 1 and 2
+/// those of `I`): the products term by term without the zero ones.
+fn propagate(p: &Matrix3<f64>, f: &Matrix3<f64>, q: &Matrix3<f64>) -> Matrix3<f64> {
+    // F P: row 0 in full, rows 1 and 2 those of P
+    let fp = Matrix3::from_fn(|i, j| {
+        if i == 0 {
+            (f[(0, 0)] * p[(0, j)] + f[(0, 1)] * p[(1, j)]) + f[(0, 2)] * p[(2, j)]
+        } else {
+            p[(i, j)]
+        }
+    });
+    // (F P) F' + Q: column 0 in full, columns 1 and 2 those of F P
+    let m = Matrix3::from_fn(|i, j| {
+        let e = if j == 0 {
+            (fp[(i, 0)] * f[(0, 0)] + fp[(i, 1)] * f[(0, 1)]) + fp[(i, 2)] * f[(0, 2)]
+        } else {
+            fp[(i, j)]
+        };
+        e + q[(i, j)]
+    });
+    Matrix3::from_fn(|i, j| (m[(i, j)] + m[(j, i)]) * 0.5)
 }
 
 /// Runs the filter over a whole axis from `a0` and returns its final state.
@@ -244,6 +309,37 @@ mod tests {
         let truth = s.ratio_for(0.582);
         let ekf = run(&f.roll.gyro, &f.roll.accel, EkfConfig::paper(s.ts), truth);
         assert!((ekf.a() / truth - 1.0).abs() < 0.02, "a {}", ekf.a());
+    }
+
+    /// GIVEN filter states along a flight WHEN updated and propagated THEN
+    /// the covariance is bit for bit that of the general matrix products.
+    #[test]
+    fn structured_products_are_the_general_ones() {
+        use nalgebra::RowVector3;
+        let s = Scenario::paper(0.455, 5);
+        let f = simulate(&s);
+        let mut ekf = Ekf::new(EkfConfig::paper(s.ts), 0.7);
+        for k in 0..3000 {
+            let (v, a) = (ekf.x[0], ekf.x[2]);
+            let p = ekf.p;
+            let h = RowVector3::new(a, 0.0, v);
+            let sv = (h * p * h.transpose())[0] + ekf.cfg.r;
+            let kg = p * h.transpose() / sv;
+            let ikh = Matrix3::identity() - kg * h;
+            let general = ikh * p * ikh.transpose() + kg * ekf.cfg.r * kg.transpose();
+            let ours = joseph(&p, &kg, a, v, ekf.cfg.r);
+            let fm = ekf.jacobian();
+            let fpf = fm * general * fm.transpose() + ekf.q;
+            let general_next = (fpf + fpf.transpose()) * 0.5;
+            let ours_next = propagate(&ours, &fm, &ekf.q);
+            for (x, y) in general.iter().zip(ours.iter()) {
+                assert_eq!(x.to_bits(), y.to_bits(), "update at {k}");
+            }
+            for (x, y) in general_next.iter().zip(ours_next.iter()) {
+                assert_eq!(x.to_bits(), y.to_bits(), "propagation at {k}");
+            }
+            ekf.update(f.roll.gyro[k], f.roll.accel[k]);
+        }
     }
 
     #[test]

@@ -28,10 +28,11 @@
 //!
 //! Both block-based estimates carry the small-sample factor `B / (B - 1)`.
 
-use super::blocks::{BlockSums, CONST_IDX, IC_IDX, PACKED, X_IDX, Y_IDX, Z_IDX, packed};
+use super::blocks::{
+    BlockSums, CONST_IDX, IC_IDX, PACKED, X_IDX, Y_IDX, Z_IDX, block_dots, packed,
+};
 use crate::error::{EstimateError, Result};
 use crate::model::{LateralModel, psi_to_theta};
-use crate::signal::solve::dot;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// The packed index of `(i, j)` in either order.
@@ -294,10 +295,7 @@ pub fn ratio_over_total(
         }
     }
     // one read of each block for both products
-    let (influence, information): (Vec<f64>, Vec<f64>) = blocks
-        .iter()
-        .map(|b| (dot(&alpha, b.packed()), dot(&beta, b.packed())))
-        .unzip();
+    let (influence, information) = block_dots(&alpha, &beta, blocks);
     let small = nb as f64 / (nb as f64 - 1.0);
     let var_sandwich = small * influence.iter().map(|h| h * h).sum::<f64>();
     let var_empirical = small * bartlett(&influence, opts.hac_lags);

@@ -63,21 +63,99 @@ pub enum Parse<'a> {
     Invalid(Invalid, usize),
 }
 
+/// What the dialect says of one message id: CRC_EXTRA and name, None
+/// when it does not know the id.
+type Entry = Option<(u8, &'static str)>;
+
+/// Ids below this are looked up in a table, not hashed (every message a
+/// flight log carries: hashing the id was 2 % of a replay).
+const SMALL_IDS: usize = 256;
+
 /// CRC_EXTRA and name of every message id seen so far (the dialect is
 /// asked once per id).
 #[derive(Debug, Default, Clone)]
 pub struct Catalogue {
-    known: HashMap<u32, Option<(u8, &'static str)>>,
+    /// Ids below [`SMALL_IDS`]: None until asked.
+    small: Vec<Option<Entry>>,
+    known: HashMap<u32, Entry>,
 }
 
 impl Catalogue {
     /// CRC_EXTRA and name of `id`, None when the dialect does not know it.
     pub fn lookup(&mut self, id: u32) -> Option<(u8, &'static str)> {
-        *self.known.entry(id).or_insert_with(|| {
+        let ask = || {
             MavMessage::default_message_from_id(id)
                 .map(|m| (MavMessage::extra_crc(id), m.message_name()))
-        })
+        };
+        if (id as usize) < SMALL_IDS {
+            if self.small.is_empty() {
+                self.small = vec![None; SMALL_IDS];
+            }
+            *self.small[id as usize].get_or_insert_with(ask)
+        } else {
+            *self.known.entry(id).or_insert_with(ask)
+        }
     }
+}
+
+/// The MAVLink checksum (CRC-16/MCRF4XX, the X.25 CRC) of `data` followed
+/// by the message's CRC_EXTRA byte: the mavlink crate's `calculate_crc`,
+/// eight bytes a step. Its byte-at-a-time table loop was 11 % of a replay
+/// with estimation: each byte waits for the previous one's lookup; here
+/// eight lookups of a step are independent.
+pub fn crc(data: &[u8], extra: u8) -> u16 {
+    let mut crc: u16 = 0xFFFF;
+    let mut chunks = data.chunks_exact(8);
+    for c in &mut chunks {
+        let lo = c[0] ^ crc as u8;
+        let hi = c[1] ^ (crc >> 8) as u8;
+        crc = CRC_TABLES[7][lo as usize]
+            ^ CRC_TABLES[6][hi as usize]
+            ^ CRC_TABLES[5][c[2] as usize]
+            ^ CRC_TABLES[4][c[3] as usize]
+            ^ CRC_TABLES[3][c[4] as usize]
+            ^ CRC_TABLES[2][c[5] as usize]
+            ^ CRC_TABLES[1][c[6] as usize]
+            ^ CRC_TABLES[0][c[7] as usize];
+    }
+    for b in chunks.remainder().iter().chain(std::iter::once(&extra)) {
+        crc = (crc >> 8) ^ CRC_TABLES[0][(crc as u8 ^ b) as usize];
+    }
+    crc
+}
+
+/// `CRC_TABLES[k][i]`: the CRC register after byte `i` (from a zero
+/// register) and `k` zero bytes more, reflected polynomial 0x8408.
+static CRC_TABLES: [[u16; 256]; 8] = crc_tables();
+
+const fn crc_tables() -> [[u16; 256]; 8] {
+    let mut t = [[0u16; 256]; 8];
+    let mut i = 0;
+    while i < 256 {
+        let mut r = i as u16;
+        let mut bit = 0;
+        while bit < 8 {
+            r = if r & 1 != 0 {
+                (r >> 1) ^ 0x8408
+            } else {
+                r >> 1
+            };
+            bit += 1;
+        }
+        t[0][i] = r;
+        i += 1;
+    }
+    let mut k = 1;
+    while k < 8 {
+        let mut i = 0;
+        while i < 256 {
+            let prev = t[k - 1][i];
+            t[k][i] = (prev >> 8) ^ t[0][(prev & 0xFF) as usize];
+            i += 1;
+        }
+        k += 1;
+    }
+    t
 }
 
 /// Looks for a frame at `buf[0]`.
@@ -117,7 +195,7 @@ pub fn parse<'a>(buf: &'a [u8], cat: &mut Catalogue) -> Parse<'a> {
         return Parse::Invalid(Invalid::UnknownId, len);
     };
     let crc = u16::from_le_bytes([buf[header + plen], buf[header + plen + 1]]);
-    if ::mavlink::calculate_crc(&buf[1..header + plen], extra) != crc {
+    if self::crc(&buf[1..header + plen], extra) != crc {
         return Parse::Invalid(Invalid::Crc, len);
     }
     Parse::Frame(RawFrame {
@@ -162,6 +240,40 @@ mod tests {
         )
         .unwrap();
         out
+    }
+
+    /// GIVEN byte strings of every length up to a v2 frame's WHEN their
+    /// checksum is taken THEN it is the mavlink crate's.
+    #[test]
+    fn crc_is_the_crates() {
+        let mut x: u32 = 12345;
+        let bytes: Vec<u8> = (0..300)
+            .map(|_| {
+                x = x.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                (x >> 16) as u8
+            })
+            .collect();
+        for len in 0..bytes.len() {
+            for extra in [0u8, 50, 255] {
+                let d = &bytes[300 - len..];
+                assert_eq!(crc(d, extra), ::mavlink::calculate_crc(d, extra), "{len}");
+            }
+        }
+    }
+
+    /// GIVEN a message id of each range WHEN looked up twice THEN the
+    /// answer is the dialect's both times.
+    #[test]
+    fn catalogue_answers_small_and_large_ids() {
+        let mut cat = Catalogue::default();
+        for _ in 0..2 {
+            for id in [0u32, 27, 30, 65, 200, 255, 256, 11000, 0xFEFE] {
+                let dialect = MavMessage::default_message_from_id(id)
+                    .map(|m| (MavMessage::extra_crc(id), m.message_name()));
+                assert_eq!(cat.lookup(id), dialect, "{id}");
+            }
+            assert_eq!(cat.lookup(0).map(|e| e.1), Some("HEARTBEAT"));
+        }
     }
 
     #[test]
