@@ -276,7 +276,10 @@ fn a_ulog_reads_the_same_whatever_its_field_order() {
             assert!(!a.changes.is_empty(), "{source}");
             assert_eq!(b.file, "shuffled.ulg");
             b.file = a.file.clone();
-            assert_eq!(a, b, "seed {seed}, {source}");
+            // the summary as written: the file's size in bytes is not in it
+            // (a shuffled layout pads differently)
+            let json = |s: &Summary| serde_json::to_value(s).unwrap();
+            assert_eq!(json(&a), json(&b), "seed {seed}, {source}");
         }
     }
 }
