@@ -8,10 +8,11 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use massest::logs::dataflash::DataFlashReader;
+use massest::logs::simulated::write_flight;
 use massest::logs::simulated::{write_dataflash, write_ulog};
 use massest::logs::tlog::TlogReader;
 use massest::logs::ulog::UlogReader;
-use massest::mavlink::flight_log::{LogOptions, write_flight};
+use massest::mavlink::flight_log::LogOptions;
 use massest::replay::{read_log, replay};
 use massest::sim::{Scenario, simulate};
 use std::hint::black_box;

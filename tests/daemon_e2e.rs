@@ -431,7 +431,7 @@ async fn replay_and_live_daemon_decide_alike() {
         ..LogOptions::default()
     };
     let mut tlog = Vec::new();
-    massest::mavlink::flight_log::write_flight(&mut tlog, &s, &massest::sim::simulate(&s), &opts)
+    massest::logs::simulated::write_flight(&mut tlog, &s, &massest::sim::simulate(&s), &opts)
         .unwrap();
     let mut last_mass = None;
     let replayed = massest::replay::replay(

@@ -4,9 +4,10 @@
 
 use massest::calibrate::CalibrateConfig;
 use massest::calibration::Calibration;
+use massest::logs::simulated::write_flight;
 use massest::logs::tlog::TlogReader;
 use massest::mavlink::dialect::MavMessage;
-use massest::mavlink::flight_log::{LogOptions, write_flight};
+use massest::mavlink::flight_log::LogOptions;
 use massest::replay::{FileStatus, ReplayConfig, Summary, replay};
 use massest::settings;
 use massest::sim::{PayloadStep, Scenario, simulate};

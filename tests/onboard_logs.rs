@@ -7,9 +7,10 @@
 
 use massest::calibration::Calibration;
 use massest::logs::LogFormat;
+use massest::logs::simulated::write_flight;
 use massest::logs::simulated::{write_dataflash, write_ulog, write_ulog_in_order};
 use massest::logs::ulog::writer::FieldOrder;
-use massest::mavlink::flight_log::{LogOptions, write_flight};
+use massest::mavlink::flight_log::LogOptions;
 use massest::replay::{FileStatus, ReplayConfig, Summary, replay};
 use massest::settings;
 use massest::sim::{PayloadStep, Scenario, simulate};

@@ -11,7 +11,8 @@
 use massest::calibration::Calibration;
 use massest::detect::Severity;
 use massest::logs::LogFormat;
-use massest::mavlink::flight_log::{LogOptions, write_flight};
+use massest::logs::simulated::write_flight;
+use massest::mavlink::flight_log::LogOptions;
 use massest::replay::{FileStatus, ReplayConfig, Summary, replay};
 use massest::settings;
 use massest::sim::{Scenario, simulate};

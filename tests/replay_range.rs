@@ -3,8 +3,9 @@
 //! `outside_range`), the summary saying which part (`range`); bad ranges
 //! are usage errors (exit 2).
 
+use massest::logs::simulated::write_flight;
 use massest::logs::simulated::{write_dataflash, write_ulog};
-use massest::mavlink::flight_log::{LogOptions, write_flight};
+use massest::mavlink::flight_log::LogOptions;
 use massest::replay::{LogRange, ReplayConfig, Summary, replay};
 use massest::settings;
 use massest::sim::{Scenario, simulate};

@@ -2,8 +2,9 @@
 
 use super::usage::{Axes, UsageError};
 use anyhow::Context;
+use massest::logs::simulated::write_flight;
 use massest::logs::simulated::{write_dataflash, write_ulog};
-use massest::mavlink::flight_log::{LogOptions, write_flight};
+use massest::mavlink::flight_log::LogOptions;
 use massest::sim::{Mismatch, PayloadStep, Scenario, simulate};
 use massest::units::MAX_MASS_KG;
 use serde_json::json;

@@ -1,6 +1,7 @@
-//! A simulated flight as PX4 (ULog) or ArduPilot (DataFlash) would log it
-//! onboard: the same messages as the simulated tlog
-//! ([`crate::mavlink::flight_log::flight_messages`]), the same values at
+//! A simulated flight as a ground station (tlog), PX4 (ULog) or ArduPilot
+//! (DataFlash) would log it: the MAVLink messages of
+//! [`crate::mavlink::flight_log::flight_messages`] as a tlog, and the same
+//! messages onboard, the same values at
 //! the same instants and in the same order, in each autopilot's topics and
 //! units, so that a replay of either gives the tlog's estimate.
 //!
@@ -11,10 +12,11 @@
 //! | RC_CHANNELS 50 Hz | input_rc `values`, manual_control_setpoint sticks, vehicle_attitude_setpoint `q_d` | RCIN `C1..C14`, ATT `DesRoll`, `DesPitch` (deg) |
 
 use crate::logs::dataflash::writer::DataFlashWriter;
+use crate::logs::tlog::TlogWriter;
 use crate::logs::ulog::writer::{FieldOrder, Fields, UlogWriter};
 use crate::mavlink::dialect::{MavMessage, RAW_IMU_DATA, RC_CHANNELS_DATA};
 use crate::mavlink::flight_log::{
-    BOOT_OFFSET_US, LogOptions, STICK_RAD, flight_messages, is_armed, takeoff_s,
+    BOOT_OFFSET_US, LOG_EPOCH_US, LogOptions, STICK_RAD, flight_messages, is_armed, takeoff_s,
 };
 use crate::sim::{Flight, Scenario};
 use crate::units::{G0, quat_of_roll_pitch, stick_of_pwm};
@@ -61,6 +63,22 @@ fn channels(c: &RC_CHANNELS_DATA, n: usize) -> Vec<u16> {
 /// The simulated RC's stick (1500 +- 500 us).
 fn stick(pwm: u16) -> f64 {
     stick_of_pwm(f64::from(pwm), 1000.0, 2000.0)
+}
+
+/// Writes `flight` (simulated from `scenario`) as a tlog. Returns the log
+/// time of take-off, s since the first record.
+pub fn write_flight<W: Write>(
+    w: W,
+    scenario: &Scenario,
+    flight: &Flight,
+    opts: &LogOptions,
+) -> io::Result<f64> {
+    let mut log = TlogWriter::new(w);
+    for (t_us, msg) in flight_messages(scenario, flight, opts) {
+        log.write(LOG_EPOCH_US + t_us, opts.version, opts.system_id, 1, &msg)?;
+    }
+    log.finish()?;
+    Ok(takeoff_s(scenario, opts))
 }
 
 /// Writes `flight` as a PX4 ULog file. Returns the log time of take-off,
@@ -312,4 +330,28 @@ pub fn write_dataflash<W: Write>(
     }
     log.finish()?;
     Ok(takeoff_s(scenario, opts))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::logs::tlog::TlogReader;
+    use crate::sim::simulate;
+
+    #[test]
+    fn simulated_log_has_the_stated_streams_and_rates() {
+        let s = Scenario::paper(0.455, 1).with_duration(10.0);
+        let f = simulate(&s);
+        let mut bytes = Vec::new();
+        let takeoff = write_flight(&mut bytes, &s, &f, &LogOptions::default()).unwrap();
+        assert_eq!(takeoff, 5.0);
+        let mut r = TlogReader::new(&bytes[..]);
+        while r.next_record().unwrap().is_some() {}
+        let st = r.stats();
+        assert_eq!(st.by_type["RAW_IMU"], 4000); // 20 s at 200 Hz
+        assert_eq!(st.by_type["RC_CHANNELS"], 1000);
+        assert_eq!(st.by_type["ATTITUDE"], 1000);
+        assert_eq!(st.by_type["HEARTBEAT"], 20);
+        assert_eq!(st.corrupt, 0);
+    }
 }

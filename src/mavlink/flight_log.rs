@@ -12,12 +12,10 @@ use super::dialect::{
     ATTITUDE_DATA, HEARTBEAT_DATA, MavAutopilot, MavMessage, MavModeFlag, MavState, MavType,
     RAW_IMU_DATA, RC_CHANNELS_DATA,
 };
-use crate::logs::tlog::TlogWriter;
 use crate::sim::{Flight, Scenario};
 use ::mavlink::MavlinkVersion;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
-use std::io::{self, Write};
 
 /// 2026-01-01T00:00:00Z, the log's first timestamp, us.
 pub const LOG_EPOCH_US: u64 = 1_767_225_600_000_000;
@@ -185,22 +183,6 @@ pub fn flight_messages<'a>(
     })
 }
 
-/// Writes `flight` (simulated from `scenario`) as a tlog. Returns the log
-/// time of take-off, s since the first record.
-pub fn write_flight<W: Write>(
-    w: W,
-    scenario: &Scenario,
-    flight: &Flight,
-    opts: &LogOptions,
-) -> io::Result<f64> {
-    let mut log = TlogWriter::new(w);
-    for (t_us, msg) in flight_messages(scenario, flight, opts) {
-        log.write(LOG_EPOCH_US + t_us, opts.version, opts.system_id, 1, &msg)?;
-    }
-    log.finish()?;
-    Ok(takeoff_s(scenario, opts))
-}
-
 /// The log time of take-off, s since the first record: the same in every
 /// format the flight is written in.
 pub fn takeoff_s(scenario: &Scenario, opts: &LogOptions) -> f64 {
@@ -211,28 +193,4 @@ pub fn takeoff_s(scenario: &Scenario, opts: &LogOptions) -> f64 {
 pub fn is_armed(h: &HEARTBEAT_DATA) -> bool {
     h.base_mode
         .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::logs::tlog::TlogReader;
-    use crate::sim::simulate;
-
-    #[test]
-    fn simulated_log_has_the_stated_streams_and_rates() {
-        let s = Scenario::paper(0.455, 1).with_duration(10.0);
-        let f = simulate(&s);
-        let mut bytes = Vec::new();
-        let takeoff = write_flight(&mut bytes, &s, &f, &LogOptions::default()).unwrap();
-        assert_eq!(takeoff, 5.0);
-        let mut r = TlogReader::new(&bytes[..]);
-        while r.next_record().unwrap().is_some() {}
-        let st = r.stats();
-        assert_eq!(st.by_type["RAW_IMU"], 4000); // 20 s at 200 Hz
-        assert_eq!(st.by_type["RC_CHANNELS"], 1000);
-        assert_eq!(st.by_type["ATTITUDE"], 1000);
-        assert_eq!(st.by_type["HEARTBEAT"], 20);
-        assert_eq!(st.corrupt, 0);
-    }
 }
