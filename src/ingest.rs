@@ -12,6 +12,7 @@ use crate::mavlink::decode::{DecodeCounters, Decoder, DecoderConfig, Event, Vehi
 use crate::mavlink::dialect::MavMessage;
 use crate::sample::{Control, FlightSample, Input};
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::io::{self, Read};
 
 /// How logs become samples.
@@ -205,6 +206,8 @@ pub struct LogStats {
     pub format: LogFormat,
     /// The reader's counters.
     pub messages: RecordStats,
+    /// The sample counters a summary writes.
+    pub samples: SampleCounters,
     /// What the decoder dropped.
     pub decode: DecodeCounters,
     /// What the gate rejected.
@@ -224,6 +227,52 @@ pub struct LogStats {
     pub span_us: Option<(u64, u64)>,
     /// The autopilot reported itself armed at some point.
     pub ever_armed: bool,
+}
+
+/// The sample counters of interface.md's `samples`, the one type a replay
+/// summary and the daemon's status file both write: the samples used and,
+/// per reason, those not used (the gate's, the ingest's, the decoder's).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct SampleCounters {
+    /// Samples the estimators used.
+    pub used: u64,
+    /// Samples not used, per reason.
+    pub rejected: BTreeMap<&'static str, u64>,
+    /// Samples the daemon's queue dropped (the status file; a replay drops
+    /// none and does not write it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub queue_drops: Option<u64>,
+}
+
+impl SampleCounters {
+    /// The counters of an ingest whose messages the decoder `decode`
+    /// counted (the ingest's own for MAVLink, an onboard log's decoder's).
+    pub fn of(ingest: &Ingest, decode: &DecodeCounters) -> Self {
+        let r = &ingest.gate.rejects;
+        let rejected = [
+            ("nan", r.nan),
+            ("saturated", r.saturated),
+            ("backwards", r.backwards),
+            ("duplicate", r.duplicate),
+            ("gap", r.gap),
+            ("filled", r.filled),
+            ("ground", r.ground),
+            ("no_reference", r.no_reference),
+            ("clock_restart", r.clock_restart),
+            ("rate_out_of_range", ingest.rate_out_of_range),
+            ("outside_range", ingest.outside_range),
+            ("other_system", decode.other_system),
+            ("other_imu_source", decode.other_imu_source),
+            ("before_vehicle", decode.before_vehicle),
+        ]
+        .into_iter()
+        .collect();
+        Self {
+            used: ingest.used,
+            rejected,
+            queue_drops: None,
+        }
+    }
 }
 
 /// The ingest of one log and what it hands the driver.
@@ -266,6 +315,7 @@ impl<F: FnMut(Input)> Feed<'_, F> {
                 missing_fields: decode.missing_fields,
                 ..messages
             },
+            samples: SampleCounters::of(&i, &decode),
             decode,
             rejects: i.gate.rejects,
             rate_out_of_range: i.rate_out_of_range,

@@ -8,7 +8,9 @@ use crate::calibration::{AXES, Calibration};
 use crate::detect::{Alert, Severity};
 use crate::driver::{Driver, DriverConfig, Event};
 use crate::estimate::Method;
-pub use crate::ingest::{Ingest, Ingested, LogRange, LogStats, ReaderConfig, read_log};
+pub use crate::ingest::{
+    Ingest, Ingested, LogRange, LogStats, ReaderConfig, SampleCounters, read_log,
+};
 use crate::logs::{LogFormat, RecordStats};
 use crate::pipeline::{Output, Pipeline};
 use crate::sample::Input;
@@ -155,15 +157,6 @@ pub struct ChangeSummary {
     pub threshold: f64,
 }
 
-/// Sample counters of a summary.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct SamplesSummary {
-    /// Samples the estimators used.
-    pub used: u64,
-    /// Rejected per reason.
-    pub rejected: BTreeMap<String, u64>,
-}
-
 /// What became of one file of a replay (interface.md's `status`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -264,7 +257,7 @@ pub struct Summary {
     /// Record counters (interface.md's `messages`), in any format.
     pub messages: RecordStats,
     /// Samples.
-    pub samples: SamplesSummary,
+    pub samples: SampleCounters,
     /// The part of the log replayed (`--from`, `--to`), where not all of it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub range: Option<LogRange>,
@@ -289,7 +282,7 @@ impl Summary {
             changes: Vec::new(),
             alerts: Vec::new(),
             messages: RecordStats::default(),
-            samples: SamplesSummary::default(),
+            samples: SampleCounters::default(),
             range: None,
         }
     }
@@ -520,27 +513,6 @@ fn summarise(
     cfg: &ReplayConfig,
 ) -> Summary {
     let (status, note) = status(stats, &o, cfg);
-    let r = &stats.rejects;
-    let d = &stats.decode;
-    let rejected: BTreeMap<String, u64> = [
-        ("nan", r.nan),
-        ("saturated", r.saturated),
-        ("backwards", r.backwards),
-        ("duplicate", r.duplicate),
-        ("gap", r.gap),
-        ("filled", r.filled),
-        ("ground", r.ground),
-        ("no_reference", r.no_reference),
-        ("clock_restart", r.clock_restart),
-        ("rate_out_of_range", stats.rate_out_of_range),
-        ("outside_range", stats.outside_range),
-        ("other_system", d.other_system),
-        ("other_imu_source", d.other_imu_source),
-        ("before_vehicle", d.before_vehicle),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect();
     let estimates = o.pipeline.map(method_summaries).unwrap_or_default();
     // the headline is the named method's estimate, the same numbers
     let method = Method::Ivb.name();
@@ -566,10 +538,7 @@ fn summarise(
             .unwrap_or_default(),
         alerts,
         messages: stats.messages.clone(),
-        samples: SamplesSummary {
-            used: stats.used,
-            rejected,
-        },
+        samples: stats.samples.clone(),
         range: cfg.reader.range,
     }
 }

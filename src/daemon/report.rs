@@ -24,7 +24,7 @@ impl Report {
         Self {
             messages: status.messages.read,
             samples: status.samples.used,
-            queue_drops: status.samples.queue_drops,
+            queue_drops: status.samples.queue_drops.unwrap_or(0),
             alerts: status.alerts,
         }
     }

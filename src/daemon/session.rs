@@ -17,7 +17,7 @@ use super::udp;
 use super::vehicle::VehicleState;
 use crate::config::{Config, ImuSource, LandAction};
 use crate::detect::Severity;
-use crate::ingest::{Ingest, Ingested};
+use crate::ingest::{Ingest, Ingested, SampleCounters};
 use crate::mavlink::dialect::{
     HIGHRES_IMU_DATA, MavCmd, MavMessage, MavResult, RAW_IMU_DATA, RC_CHANNELS_DATA,
     SCALED_IMU_DATA, SCALED_IMU2_DATA, SCALED_IMU3_DATA,
@@ -447,9 +447,10 @@ impl Session {
     /// The counters of every part into the status.
     fn refresh_status(&mut self) {
         let s = &mut self.status;
-        s.samples.used = self.ingest.used;
-        s.samples.queue_drops = self.handover.dropped();
-        s.samples.rejected = self.ingest.gate.rejects;
+        s.samples = SampleCounters {
+            queue_drops: Some(self.handover.dropped()),
+            ..SampleCounters::of(&self.ingest, &self.ingest.decoder.counters)
+        };
         s.imu_rate_hz = self.ingest.gate.period_s().map(|p| 1.0 / p);
         s.vehicle = self.vehicle.id.map(|v| v.system);
         s.link_up = self.vehicle.link_up;

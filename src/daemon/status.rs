@@ -2,7 +2,7 @@
 //! estimate, as JSON rewritten (atomically) every second.
 
 use crate::detect::Alert;
-use crate::gate::Rejects;
+use crate::ingest::SampleCounters;
 use crate::pipeline::Output;
 use serde::Serialize;
 use std::path::Path;
@@ -33,24 +33,13 @@ pub struct Messages {
     pub corrupt: u64,
 }
 
-/// Sample counters, as in a replay summary.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct Samples {
-    /// Flight samples used.
-    pub used: u64,
-    /// Rejected per reason.
-    pub rejected: Rejects,
-    /// Samples the queue dropped.
-    pub queue_drops: u64,
-}
-
 /// Everything the status file says.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Status {
     /// Frames.
     pub messages: Messages,
     /// Samples.
-    pub samples: Samples,
+    pub samples: SampleCounters,
     /// Measured IMU rate, Hz.
     pub imu_rate_hz: Option<f64>,
     /// The vehicle's system id.
