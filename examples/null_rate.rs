@@ -21,7 +21,7 @@
 mod flights;
 
 use clap::Parser;
-use flights::{FlightResult, Kind, fly};
+use flights::{FlightResult, NULL_KINDS, fly};
 use massest::drag_law::DragLaw;
 use massest::settings;
 use massest::sim::simulate;
@@ -39,6 +39,10 @@ struct Args {
     /// Only the kinds whose name contains this.
     #[arg(long)]
     only: Option<String>,
+    /// Only these flights of each kind (their index from the first seed of
+    /// the kind), to rerun the alarming ones.
+    #[arg(long, value_delimiter = ',')]
+    flights: Vec<u64>,
 }
 
 /// `P(X <= k)` for `X ~ Poisson(mu)`.
@@ -79,17 +83,6 @@ fn garwood(k: usize) -> (f64, f64) {
     (lower, upper)
 }
 
-const KINDS: [Kind; 8] = [
-    Kind::new("paper roll 90 s", 0.455, 90.0, false, false),
-    Kind::new("paper roll 600 s", 0.455, 600.0, false, false),
-    Kind::new("paper both 90 s", 0.455, 90.0, true, false),
-    Kind::new("paper both 600 s", 0.455, 600.0, true, false),
-    Kind::new("mismatch roll 90 s", 0.510, 90.0, false, true),
-    Kind::new("mismatch roll 600 s", 0.510, 600.0, false, true),
-    Kind::new("mismatch both 90 s", 0.510, 90.0, true, true),
-    Kind::new("mismatch both 600 s", 0.510, 600.0, true, true),
-];
-
 /// Calibrations per kind: flights are spread over this many, so that one
 /// unlucky calibration does not stand for all of them.
 const CALIBRATIONS: u64 = 10;
@@ -110,7 +103,7 @@ fn main() {
         .expect("a pipeline")
         .threshold();
     let (mut total_h, mut total_warn, mut total_land) = (0.0, 0usize, 0usize);
-    for (ki, k) in KINDS.iter().enumerate() {
+    for (ki, k) in NULL_KINDS.iter().enumerate() {
         if args
             .only
             .as_ref()
@@ -118,15 +111,21 @@ fn main() {
         {
             continue;
         }
-        let n = (args.hours / KINDS.len() as f64 * 3600.0 / k.seconds).ceil() as u64;
+        let n = (args.hours / NULL_KINDS.len() as f64 * 3600.0 / k.seconds).ceil() as u64;
         let base = args.seed + 1_000_000 * ki as u64;
         let laws: Vec<Vec<DragLaw>> = (0..CALIBRATIONS)
             .into_par_iter()
             .map(|c| k.calibrated_laws(base + 900_000 + 10 * c))
             .collect();
-        let results: Vec<FlightResult> = (0..n)
-            .into_par_iter()
-            .map(|i| {
+        let idx: Vec<u64> = if args.flights.is_empty() {
+            (0..n).collect()
+        } else {
+            args.flights.clone()
+        };
+        let n = idx.len() as u64;
+        let results: Vec<FlightResult> = idx
+            .par_iter()
+            .map(|&i| {
                 let f = simulate(&k.scenario(k.mass, k.seconds, base + i));
                 fly(&f, &laws[(i % CALIBRATIONS) as usize])
             })
@@ -140,12 +139,18 @@ fn main() {
             "{:<20} {:>7} {:>7.1} {:>8} {:>5} {:>8} {:>8.1} {:>9.2}",
             k.name, n, hours, warn, land, changes, stat, threshold
         );
-        for (i, r) in results.iter().enumerate() {
+        for (&i, r) in idx.iter().zip(&results) {
             for [at, t, stat] in &r.decided {
                 println!(
-                    "  change in flight {} (seed {}): decided at {at:.0} s, placed at {t:.0} s, statistic {stat:.1}",
-                    i,
-                    base + i as u64
+                    "  change in flight {i} (seed {}): decided at {at:.0} s, placed at {t:.0} s, statistic {stat:.1}",
+                    base + i
+                );
+            }
+            if r.land > 0 {
+                println!(
+                    "  LAND NOW in flight {i} (seed {}, calibration {})",
+                    base + i,
+                    i % CALIBRATIONS
                 );
             }
         }

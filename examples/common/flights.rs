@@ -107,6 +107,20 @@ impl Kind {
     }
 }
 
+/// The kinds of `null_rate` (and `land_trace`, which traces one of them):
+/// the paper scenario at 0.455 kg and the mismatch vehicle at 0.510 kg,
+/// roll only and both axes, 90 s and 10-minute flights.
+pub const NULL_KINDS: [Kind; 8] = [
+    Kind::new("paper roll 90 s", 0.455, 90.0, false, false),
+    Kind::new("paper roll 600 s", 0.455, 600.0, false, false),
+    Kind::new("paper both 90 s", 0.455, 90.0, true, false),
+    Kind::new("paper both 600 s", 0.455, 600.0, true, false),
+    Kind::new("mismatch roll 90 s", 0.510, 90.0, false, true),
+    Kind::new("mismatch roll 600 s", 0.510, 600.0, false, true),
+    Kind::new("mismatch both 90 s", 0.510, 90.0, true, true),
+    Kind::new("mismatch both 600 s", 0.510, 600.0, true, true),
+];
+
 /// The pipeline settings of the measurements.
 pub fn config() -> PipelineConfig {
     let mut c = settings::pipeline(&settings::defaults());
