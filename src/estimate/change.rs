@@ -27,6 +27,40 @@
 //! with; only the parts differ (here first-order offsets from the
 //! segment's ratio `a`, which is also the reference `c_i`).
 //!
+//! `v` is measured, and a measured scale can come out low: the first scale
+//! of a flight is taken on 20 blocks, and one three to ten times too small
+//! makes every later scan look unclean, so that no larger scale ever comes
+//! due and the small one stays (a lock: it raised the payload warnings of
+//! the null-rate run in docs/results.md, at statistics 30 to 67). So each
+//! split is also tested against the blocks' own scale about the two parts'
+//! ratios, which the split's own hypothesis leaves change-free:
+//!
+//! ```text
+//! e_b = h_b - i_b d_p(b),     v_med(j) = median_b (e_b^2 / i_b) / 0.4549
+//! ```
+//!
+//! with `d_p(b)` the offset `H / I` of the part block `b` is in and 0.4549
+//! the median of chi-square with one degree of freedom: without a change,
+//! `h_b` is about normal with variance `v i_b`. A change at `j` moves each
+//! part's blocks by that part's offset, which `e_b` takes out; so a real
+//! change does not inflate the variance it is tested with (a change
+//! elsewhere in the segment moves the median little while it is in fewer
+//! than half the blocks). The median is robust but noisy (its relative sd
+//! over `n` blocks is `s = 1 / (2 f 0.4549 sqrt(n)) = 2.33 / sqrt(n)`, `f`
+//! the chi-square density at its median, block correlation ignored), so
+//! it replaces `v` only where it exceeds it significantly:
+//!
+//! ```text
+//! v_j = v_med(j)   if v_med(j) > v (1 + 2.326 s),   else v
+//! ```
+//!
+//! (a one-sided test at 1 %). A `v` of the right size keeps the scan's
+//! power, a `v` several times too small is replaced at once. Taking the
+//! larger of the two always cost detection (docs/segments.sh detect1: a
+//! +55 g pick-up warned at a median of 18 s, was 15 s; +127 g at worst
+//! 14 s, was 10 s), and so did the test at 5 % (one +55 g flight of 20
+//! warned 3 s later).
+//!
 //! The scan tests many change times every second, and a segment is tested
 //! again every second: multiple testing. The threshold pays for it: it is
 //! set for a false-alarm *rate per flight hour* with the tail of the scan's
@@ -61,6 +95,9 @@ pub struct AxisBlocks<'a> {
     pub information: &'a [f64],
     /// The segment's model-based variance of `a`, 1/s^2.
     pub var_floor: f64,
+    /// Test at the blocks' own scale about the two parts' ratios where it
+    /// exceeds `var_floor` significantly (module docs).
+    pub robust: bool,
 }
 
 /// Which change times are scanned.
@@ -148,6 +185,75 @@ impl Prefix {
     }
 }
 
+/// Median of the chi-square distribution with one degree of freedom.
+const CHI2_1_MEDIAN: f64 = 0.454_936_423_119_572_8;
+
+/// Density of the chi-square distribution with one degree of freedom at
+/// its median.
+const CHI2_1_DENSITY_AT_MEDIAN: f64 = 0.471_136_251_650_563_6;
+
+/// One-sided normal quantile of the test of `var_floor` against the
+/// median scale (1 %).
+const MEDIAN_Z: f64 = 2.326;
+
+/// Fewest blocks with information the median scale is taken over.
+const MEDIAN_BLOCKS: usize = 10;
+
+/// The blocks' own scale `v_med` at a split before block `j` whose parts
+/// are offset `before`, `after` from the segment's ratio (module docs).
+fn block_scale(
+    ax: &AxisBlocks<'_>,
+    j: usize,
+    before: f64,
+    after: f64,
+    scratch: &mut Vec<f64>,
+) -> Option<(f64, f64)> {
+    scratch.clear();
+    scratch.extend(
+        ax.influence
+            .iter()
+            .zip(ax.information)
+            .enumerate()
+            .filter(|(_, (_, i))| **i > 0.0)
+            .map(|(b, (h, i))| {
+                let e = h - i * if b < j { before } else { after };
+                e * e / i
+            }),
+    );
+    if scratch.len() < MEDIAN_BLOCKS {
+        return None;
+    }
+    let n = scratch.len();
+    let (_, med, _) = scratch.select_nth_unstable_by(n / 2, f64::total_cmp);
+    let rel_sd = 1.0 / (2.0 * CHI2_1_DENSITY_AT_MEDIAN * CHI2_1_MEDIAN * (n as f64).sqrt());
+    Some((*med / CHI2_1_MEDIAN, rel_sd))
+}
+
+/// The variance `v` a split before `j` is tested with on one axis, and the
+/// two parts at it.
+fn split_at(
+    ax: &AxisBlocks<'_>,
+    p: &Prefix,
+    j: usize,
+    nb: usize,
+    scratch: &mut Vec<f64>,
+) -> Option<(Gaussian, Gaussian)> {
+    let before = p.part(0, j, 1.0)?;
+    let after = p.part(j, nb, 1.0)?;
+    let v = if ax.robust {
+        match block_scale(ax, j, before.mean, after.mean, scratch) {
+            Some((m, rel_sd)) if m > ax.var_floor * (1.0 + MEDIAN_Z * rel_sd) => m,
+            _ => ax.var_floor,
+        }
+    } else {
+        ax.var_floor
+    };
+    Some((
+        Gaussian::new(before.mean, before.var * v),
+        Gaussian::new(after.mean, after.var * v),
+    ))
+}
+
 /// The candidate with the largest statistic (None: no candidate time).
 pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
     let nb = axes.first()?.influence.len();
@@ -172,15 +278,17 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
         .collect();
     let mut best: Option<(usize, f64, Gaussian)> = None;
     let mut best_any: Option<(usize, f64)> = None;
+    let mut scratch = Vec::with_capacity(nb);
     for j in lo..=hi_locate {
         let parts = axes
             .iter()
             .zip(&prefixes)
             .filter(|(_, p)| p.excited(j, nb))
             .filter_map(|(ax, p)| {
+                let (before, after) = split_at(ax, p, j, nb, &mut scratch)?;
                 Some(AxisParts {
-                    before: p.part(0, j, ax.var_floor)?,
-                    after: p.part(j, nb, ax.var_floor)?,
+                    before,
+                    after,
                     reference: ax.a,
                 })
             });
@@ -201,10 +309,8 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
         .iter()
         .zip(&prefixes)
         .map(|(ax, p)| {
-            Some(Parts {
-                before: p.part(0, j, ax.var_floor)?,
-                after: p.part(j, nb, ax.var_floor)?,
-            })
+            let (before, after) = split_at(ax, p, j, nb, &mut scratch)?;
+            Some(Parts { before, after })
         })
         .collect();
     Some(Candidate {
@@ -279,6 +385,7 @@ pub fn null_alarm_rate(
             influence: &h,
             information: &i,
             var_floor: 1.0 / n as f64,
+            robust: false,
         };
         if let Some(c) = scan(&[axis], cfg)
             && c.stat > stat
@@ -319,6 +426,7 @@ mod tests {
             influence: &h,
             information: &i,
             var_floor: 1e-4 / n as f64,
+            robust: false,
         };
         let c = scan(&[axis], &cfg()).unwrap();
         assert_eq!(c.block, 40);
@@ -343,6 +451,71 @@ mod tests {
         assert!(threshold_for_rate(0.01, &c, 1.0) > t);
     }
 
+    /// Unit-variance Gaussian blocks as the tracker gives them: influences
+    /// about the mean, equal information (the mean's variance is `1 / n`).
+    fn null_blocks(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let x: Vec<f64> = (0..n).map(|_| StandardNormal.sample(&mut rng)).collect();
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let h = x.iter().map(|v| (v - mean) / n as f64).collect();
+        (h, vec![1.0 / n as f64; n])
+    }
+
+    /// GIVEN unchanged blocks and a noise scale ten times too small WHEN
+    /// scanned THEN the blocks' own scale replaces it: the statistic is
+    /// that of the right scale, not ten times it.
+    #[test]
+    fn a_scale_far_too_small_is_replaced() {
+        let n = 60;
+        for seed in 0..20 {
+            let (h, i) = null_blocks(n, seed);
+            let axis = |v: f64, robust: bool| AxisBlocks {
+                a: 1.0,
+                influence: &h,
+                information: &i,
+                var_floor: v / n as f64,
+                robust,
+            };
+            let right = scan(&[axis(1.0, false)], &cfg()).unwrap().stat;
+            let small = scan(&[axis(0.1, false)], &cfg()).unwrap().stat;
+            let robust = scan(&[axis(0.1, true)], &cfg()).unwrap().stat;
+            assert!((small - 10.0 * right).abs() < 1e-9 * small);
+            assert!(
+                robust < 3.0 * right.max(1.0),
+                "seed {seed}: {robust} against {right}"
+            );
+        }
+    }
+
+    /// GIVEN a step and a noise scale of the right size WHEN scanned
+    /// THEN the blocks' own scale leaves it: the step's own size does not
+    /// enter the variance it is tested with.
+    #[test]
+    fn a_step_does_not_inflate_its_variance() {
+        let n = 60;
+        let (h0, i) = null_blocks(n, 7);
+        // +5 sd of the mean after block 50, as influences about the mean
+        let step = 5.0 / (n as f64).sqrt() / 0.1;
+        let x: Vec<f64> = h0
+            .iter()
+            .enumerate()
+            .map(|(k, v)| v * n as f64 + if k >= 50 { step } else { 0.0 })
+            .collect();
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let h: Vec<f64> = x.iter().map(|v| (v - mean) / n as f64).collect();
+        let axis = |robust: bool| AxisBlocks {
+            a: 1.0,
+            influence: &h,
+            information: &i,
+            var_floor: 1.0 / n as f64,
+            robust,
+        };
+        let plain = scan(&[axis(false)], &cfg()).unwrap();
+        let robust = scan(&[axis(true)], &cfg()).unwrap();
+        assert_eq!(plain.block, 50);
+        assert_eq!(robust, plain);
+    }
+
     #[test]
     fn too_few_blocks_give_no_candidate() {
         let h = [0.0; 4];
@@ -352,6 +525,7 @@ mod tests {
             influence: &h,
             information: &i,
             var_floor: 1.0,
+            robust: false,
         };
         assert!(scan(&[axis], &cfg()).is_none());
     }

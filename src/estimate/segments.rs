@@ -301,7 +301,8 @@ impl SegmentTracker {
     }
 
     /// The noise scale the scan tests with: the largest of the last scales
-    /// that came due. The empirical variance's own scatter (about a third
+    /// that came due. (A scale too small is replaced, split by split, by
+    /// the blocks' own median scale: [`super::change`]'s module docs.) The empirical variance's own scatter (about a third
     /// at 100 blocks) must not set the scan's variance at a low point: a
     /// 6-sd false change on a 10-minute flight came from a scale at half
     /// the segment's stated variance. (The estimates themselves use the
@@ -338,6 +339,7 @@ impl SegmentTracker {
                     influence: &r.influence,
                     information: &r.information,
                     var_floor: r.var_white * self.scan_kappa(*i)?,
+                    robust: true,
                 })
             })
             .collect::<Option<Vec<_>>>()?;
