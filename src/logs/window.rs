@@ -5,11 +5,18 @@ use std::io::{self, Read};
 
 const CHUNK: usize = 64 * 1024;
 
-/// Buffered bytes of `R` not yet consumed.
+/// Buffered bytes of `R` not yet consumed: `buf[start..end]`.
+///
+/// The buffer is allocated (and zeroed) once, as large as the largest
+/// `fill` asks for allows; the source reads into its free tail, and only
+/// when that is short are the few bytes not yet consumed moved to the
+/// front. (Moving everything past the first chunk and zeroing each chunk
+/// before the read were 2.5 % of a tlog replay.)
 pub struct Window<R> {
     inner: R,
     buf: Vec<u8>,
     start: usize,
+    end: usize,
     eof: bool,
     /// Bytes read from the source.
     pub bytes: u64,
@@ -22,8 +29,9 @@ impl<R: Read> Window<R> {
     pub fn new(inner: R) -> Self {
         Self {
             inner,
-            buf: Vec::with_capacity(2 * CHUNK),
+            buf: Vec::new(),
             start: 0,
+            end: 0,
             eof: false,
             bytes: 0,
             offset: 0,
@@ -32,28 +40,31 @@ impl<R: Read> Window<R> {
 
     /// Reads until `need` bytes are buffered or the stream ends.
     pub fn fill(&mut self, need: usize) -> io::Result<()> {
-        if self.start > CHUNK {
-            self.buf.drain(..self.start);
+        if self.end - self.start >= need || self.eof {
+            return Ok(());
+        }
+        // room for the bytes asked for and a chunk to read into besides
+        let size = 2 * (CHUNK + need);
+        if self.buf.len() < size {
+            self.buf.resize(size, 0);
+        }
+        // move what is left to the front when the tail is short (what is
+        // left is less than `need` bytes)
+        if self.buf.len() - self.end < CHUNK || self.buf.len() - self.start < need {
+            self.buf.copy_within(self.start..self.end, 0);
+            self.end -= self.start;
             self.start = 0;
         }
-        while self.buf.len() - self.start < need && !self.eof {
-            let old = self.buf.len();
-            let grow = CHUNK.max(need - (old - self.start));
-            self.buf.resize(old + grow, 0);
-            match self.inner.read(&mut self.buf[old..]) {
-                Ok(0) => {
-                    self.buf.truncate(old);
-                    self.eof = true;
-                }
+        while self.end - self.start < need && !self.eof {
+            let stop = self.buf.len().min(self.end + CHUNK);
+            match self.inner.read(&mut self.buf[self.end..stop]) {
+                Ok(0) => self.eof = true,
                 Ok(n) => {
-                    self.buf.truncate(old + n);
+                    self.end += n;
                     self.bytes += n as u64;
                 }
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => self.buf.truncate(old),
-                Err(e) => {
-                    self.buf.truncate(old);
-                    return Err(e);
-                }
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
             }
         }
         Ok(())
@@ -61,7 +72,7 @@ impl<R: Read> Window<R> {
 
     /// The buffered bytes.
     pub fn data(&self) -> &[u8] {
-        &self.buf[self.start..]
+        &self.buf[self.start..self.end]
     }
 
     /// The stream has ended (what is buffered is all there is).
@@ -76,7 +87,7 @@ impl<R: Read> Window<R> {
 
     /// Moves past `n` buffered bytes.
     pub fn consume(&mut self, n: usize) {
-        let n = n.min(self.buf.len() - self.start);
+        let n = n.min(self.end - self.start);
         self.start += n;
         self.offset += n as u64;
     }
