@@ -56,6 +56,7 @@ pub struct TlogReader<R> {
     win: Window<R>,
     cat: Catalogue,
     stats: TlogStats,
+    counts: IdCounts,
     last_t_us: Option<u64>,
     sync: Resync,
 }
@@ -67,6 +68,7 @@ impl<R: Read> TlogReader<R> {
             win: Window::new(inner),
             cat: Catalogue::default(),
             stats: TlogStats::default(),
+            counts: IdCounts::default(),
             last_t_us: None,
             sync: Resync::default(),
         }
@@ -74,10 +76,12 @@ impl<R: Read> TlogReader<R> {
 
     /// The counters so far.
     pub fn stats(&self) -> TlogStats {
-        TlogStats {
+        let mut stats = TlogStats {
             bytes: self.win.bytes,
             ..self.stats.clone()
-        }
+        };
+        self.counts.add_to(&mut stats);
+        stats
     }
 
     fn skip_corrupt(&mut self, n: usize) {
@@ -119,8 +123,10 @@ impl<R: Read> TlogReader<R> {
             let t_us = u64::from_be_bytes(d[..8].try_into().expect("8 bytes"));
             let expected = !self.sync.in_corrupt;
             let step = match parse(&d[8..], &mut self.cat) {
-                Parse::Frame(f) => Step::Frame(
-                    Box::new(Record {
+                // the record is built in place and returned by value: a
+                // boxed copy per frame was 5 % of a replay
+                Parse::Frame(f) if expected || self.plausible(t_us) => {
+                    let mut rec = Record {
                         t_us,
                         version: f.version,
                         system_id: f.system_id,
@@ -130,15 +136,8 @@ impl<R: Read> TlogReader<R> {
                         name: "",
                         signed: f.signed,
                         message: f.decode(),
-                    }),
-                    f.len,
-                ),
-                Parse::NeedMore => Step::NeedMore,
-                Parse::Invalid(Invalid::UnknownId, len) => Step::Unknown(len),
-                Parse::Invalid(..) => Step::Bad,
-            };
-            match step {
-                Step::Frame(mut rec, len) if expected || self.plausible(t_us) => {
+                    };
+                    let len = f.len;
                     rec.name = self
                         .cat
                         .lookup(rec.message_id)
@@ -146,12 +145,18 @@ impl<R: Read> TlogReader<R> {
                     self.win.consume(8 + len);
                     self.sync.in_corrupt = false;
                     self.last_t_us = Some(t_us);
-                    self.stats.count(rec.name);
+                    self.counts.count(rec.message_id, rec.name);
                     if rec.message.is_none() {
                         self.stats.undecodable += 1;
                     }
-                    return Ok(Some(*rec));
+                    return Ok(Some(rec));
                 }
+                Parse::Frame(_) => Step::Bad,
+                Parse::NeedMore => Step::NeedMore,
+                Parse::Invalid(Invalid::UnknownId, len) => Step::Unknown(len),
+                Parse::Invalid(..) => Step::Bad,
+            };
+            match step {
                 Step::NeedMore if self.win.at_eof() => {
                     // a record cut off at the end
                     self.skip_corrupt(avail);
@@ -177,12 +182,56 @@ impl<R: Read> Iterator for TlogReader<R> {
     }
 }
 
-/// What the front of the buffer holds, owned so the reader can move on.
+/// What the front of the buffer holds when it is not a record to return,
+/// owned so the reader can move on.
 enum Step {
-    Frame(Box<Record>, usize),
     NeedMore,
     Unknown(usize),
     Bad,
+}
+
+/// Records read per message id, with the id's name: counted by id (a
+/// table for the ids below 256), the by-name map of [`TlogStats`] built
+/// only when the counters are asked for (looking the name up in it for
+/// every record was 2.5 % of a replay).
+#[derive(Debug, Clone, Default)]
+struct IdCounts {
+    /// For ids below 256: 1 + the index in `seen`, 0 when not seen.
+    slot: Vec<u16>,
+    /// Id, name and records, in the order first seen.
+    seen: Vec<(u32, &'static str, u64)>,
+}
+
+impl IdCounts {
+    fn count(&mut self, id: u32, name: &'static str) {
+        if self.slot.is_empty() {
+            self.slot = vec![0; 256];
+        }
+        let i = match self.slot.get(id as usize) {
+            Some(&s) if s > 0 => usize::from(s) - 1,
+            _ => match self.seen.iter().position(|e| e.0 == id) {
+                Some(i) => i,
+                None => {
+                    self.seen.push((id, name, 0));
+                    let i = self.seen.len() - 1;
+                    if let (Some(s), Ok(k)) = (self.slot.get_mut(id as usize), u16::try_from(i + 1))
+                    {
+                        *s = k;
+                    }
+                    i
+                }
+            },
+        };
+        self.seen[i].2 += 1;
+    }
+
+    /// Adds the counts to `stats` (its records read and per type).
+    fn add_to(&self, stats: &mut TlogStats) {
+        for &(_, name, n) in &self.seen {
+            stats.read += n;
+            *stats.by_type.entry(name.to_string()).or_default() += n;
+        }
+    }
 }
 
 /// Writes records.
