@@ -300,12 +300,13 @@ pub fn read_log<R: Read>(
             let mut reader = TlogReader::new(src);
             let mut first = None;
             let mut last = 0;
-            while let Some(rec) = reader.next_record()? {
+            // records lent, not moved: copying each typed message out was 2 % of a replay
+            while let Some(rec) = reader.next_ref()? {
                 let t0 = *first.get_or_insert(rec.t_us);
                 last = rec.t_us;
-                let Some(msg) = rec.message else { continue };
+                let Some(msg) = &rec.message else { continue };
                 let t_s = rec.t_us.saturating_sub(t0) as f64 * 1e-6;
-                let ingested = feed.ingest.push(t_s, rec.system_id, rec.component_id, &msg);
+                let ingested = feed.ingest.push(t_s, rec.system_id, rec.component_id, msg);
                 feed.pass(ingested, rec.t_us / 1_000_000);
             }
             let decode = feed.ingest.decoder.counters.clone();

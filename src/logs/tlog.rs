@@ -57,6 +57,8 @@ pub struct TlogReader<R> {
     cat: Catalogue,
     stats: TlogStats,
     counts: IdCounts,
+    /// The record last read.
+    rec: Option<Record>,
     last_t_us: Option<u64>,
     sync: Resync,
 }
@@ -69,6 +71,7 @@ impl<R: Read> TlogReader<R> {
             cat: Catalogue::default(),
             stats: TlogStats::default(),
             counts: IdCounts::default(),
+            rec: None,
             last_t_us: None,
             sync: Resync::default(),
         }
@@ -109,11 +112,30 @@ impl<R: Read> TlogReader<R> {
 
     /// The next record, or None at the end of the data.
     pub fn next_record(&mut self) -> io::Result<Option<Record>> {
+        Ok(if self.advance()? {
+            self.rec.take()
+        } else {
+            None
+        })
+    }
+
+    /// The next record, lent: [`Self::next_record`] without moving the
+    /// record (and its typed message) out of the reader.
+    pub fn next_ref(&mut self) -> io::Result<Option<&Record>> {
+        Ok(if self.advance()? {
+            self.rec.as_ref()
+        } else {
+            None
+        })
+    }
+
+    /// Reads the next record into `self.rec`; false at the end of the data.
+    fn advance(&mut self) -> io::Result<bool> {
         loop {
             self.win.fill(2 * MAX_RECORD)?;
             let avail = self.win.data().len();
             if avail == 0 {
-                return Ok(None);
+                return Ok(false);
             }
             if avail < 9 {
                 self.skip_corrupt(avail);
@@ -123,10 +145,10 @@ impl<R: Read> TlogReader<R> {
             let t_us = u64::from_be_bytes(d[..8].try_into().expect("8 bytes"));
             let expected = !self.sync.in_corrupt;
             let step = match parse(&d[8..], &mut self.cat) {
-                // the record is built in place and returned by value: a
-                // boxed copy per frame was 5 % of a replay
+                // the record is built in place in the reader: a boxed copy
+                // per frame was 5 % of a replay
                 Parse::Frame(f) if expected || self.plausible(t_us) => {
-                    let mut rec = Record {
+                    let rec = self.rec.insert(Record {
                         t_us,
                         version: f.version,
                         system_id: f.system_id,
@@ -136,7 +158,7 @@ impl<R: Read> TlogReader<R> {
                         name: "",
                         signed: f.signed,
                         message: f.decode(),
-                    };
+                    });
                     let len = f.len;
                     rec.name = self
                         .cat
@@ -149,7 +171,7 @@ impl<R: Read> TlogReader<R> {
                     if rec.message.is_none() {
                         self.stats.undecodable += 1;
                     }
-                    return Ok(Some(rec));
+                    return Ok(true);
                 }
                 Parse::Frame(_) => Step::Bad,
                 Parse::NeedMore => Step::NeedMore,
