@@ -70,7 +70,11 @@ fn trace(k: &Kind, seed: u64, laws: &[DragLaw]) -> Traced {
             if out.land.is_none() && o.alerts.iter().any(|a| a.severity == Severity::Critical) {
                 out.land = o.mass.map(|m| [o.t_s, m.mass, m.sd()]);
             }
-            out.ratio = o.ratio.iter().map(|r| r.map(|g| (g.mean, g.sd()))).collect();
+            out.ratio = o
+                .ratio
+                .iter()
+                .map(|r| r.map(|g| (g.mean, g.sd())))
+                .collect();
             out.mass = o.mass.map(|m| (m.mass, m.sd()));
         }
     }

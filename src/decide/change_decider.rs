@@ -51,9 +51,7 @@ use crate::estimate::pooled_change::{AxisParts, pool};
 use crate::estimate::segment_solve::RunRatio;
 use crate::estimate::segments::SegmentTracker;
 
-/// A segment whose best change candidate stays below this statistic
-/// (three sd) counts as free of changes.
-pub const CLEAN_STAT: f64 = 9.0;
+pub use crate::estimate::change::CLEAN_STAT;
 
 /// A change decided inside the flight and the segment it closed.
 #[derive(Debug, Clone, PartialEq)]

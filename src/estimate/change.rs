@@ -109,6 +109,11 @@ pub struct ScanConfig {
     pub min_after: usize,
     /// Blocks before a candidate, at least.
     pub min_before: usize,
+    /// The blocks' own scale (robust axes) is taken only for splits whose
+    /// statistic at the model scale reaches this: the lower of
+    /// [`CLEAN_STAT`] and the decision threshold, below which no decision
+    /// depends on a statistic (0: every split).
+    pub robust_from: f64,
 }
 
 /// One axis's two parts at a candidate: ratio offsets from the segment's
@@ -229,18 +234,23 @@ fn block_scale(
     Some((*med / CHI2_1_MEDIAN, rel_sd))
 }
 
+/// A scan whose best candidate stays below this statistic (three sd)
+/// counts as free of changes: the segment may teach its noise scale.
+pub const CLEAN_STAT: f64 = 9.0;
+
 /// The variance `v` a split before `j` is tested with on one axis, and the
-/// two parts at it.
+/// two parts at it; the blocks' own scale only where `robust` (it costs a
+/// median over the segment's blocks per split).
 fn split_at(
     ax: &AxisBlocks<'_>,
     p: &Prefix,
-    j: usize,
-    nb: usize,
+    (j, nb): (usize, usize),
+    robust: bool,
     scratch: &mut Vec<f64>,
 ) -> Option<(Gaussian, Gaussian)> {
     let before = p.part(0, j, 1.0)?;
     let after = p.part(j, nb, 1.0)?;
-    let v = if ax.robust {
+    let v = if robust && ax.robust {
         match block_scale(ax, j, before.mean, after.mean, scratch) {
             Some((m, rel_sd)) if m > ax.var_floor * (1.0 + MEDIAN_Z * rel_sd) => m,
             _ => ax.var_floor,
@@ -276,40 +286,58 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
         .iter()
         .map(|a| Prefix::new(a.influence, a.information))
         .collect();
-    let mut best: Option<(usize, f64, Gaussian)> = None;
+    let mut best: Option<(usize, f64, Gaussian, bool)> = None;
     let mut best_any: Option<(usize, f64)> = None;
     let mut scratch = Vec::with_capacity(nb);
-    for j in lo..=hi_locate {
+    // The blocks' own scale only raises a split's variance, so it only
+    // lowers its statistic: a split below `robust_from` at the model scale
+    // stays below it, and no decision depends on a statistic under it
+    // (clean, and not significant). So the
+    // median over the blocks, the scan's dearest part on a long segment,
+    // is taken only for the splits above it, with decisions as if taken
+    // for every split.
+    let pooled_at = |j: usize, robust: bool, scratch: &mut Vec<f64>| {
         let parts = axes
             .iter()
             .zip(&prefixes)
             .filter(|(_, p)| p.excited(j, nb))
             .filter_map(|(ax, p)| {
-                let (before, after) = split_at(ax, p, j, nb, &mut scratch)?;
+                let (before, after) = split_at(ax, p, (j, nb), robust, scratch)?;
                 Some(AxisParts {
                     before,
                     after,
                     reference: ax.a,
                 })
             });
-        let Some(pooled) = pool(parts) else {
+        pool(parts)
+    };
+    let any_robust = axes.iter().any(|a| a.robust);
+    for j in lo..=hi_locate {
+        let Some(mut pooled) = pooled_at(j, false, &mut scratch) else {
             continue;
         };
+        let robust = any_robust && pooled.stat() >= cfg.robust_from;
+        if robust {
+            match pooled_at(j, true, &mut scratch) {
+                Some(p) => pooled = p,
+                None => continue,
+            }
+        }
         let stat = pooled.stat();
         if best_any.is_none_or(|b| stat > b.1) {
             best_any = Some((j, stat));
         }
         if j <= hi && best.is_none_or(|b| stat > b.1) {
-            best = Some((j, stat, pooled.gaussian()));
+            best = Some((j, stat, pooled.gaussian(), robust));
         }
     }
-    let (j, stat, rel_change) = best?;
+    let (j, stat, rel_change, robust) = best?;
     let settled = best_any.is_none_or(|b| b.0 == j);
     let parts = axes
         .iter()
         .zip(&prefixes)
         .map(|(ax, p)| {
-            let (before, after) = split_at(ax, p, j, nb, &mut scratch)?;
+            let (before, after) = split_at(ax, p, (j, nb), robust, &mut scratch)?;
             Some(Parts { before, after })
         })
         .collect();
@@ -407,6 +435,7 @@ mod tests {
             window_blocks: 30,
             min_after: 3,
             min_before: 5,
+            robust_from: 0.0,
         }
     }
 
@@ -443,6 +472,7 @@ mod tests {
             window_blocks: 30,
             min_after: 5,
             min_before: 10,
+            robust_from: 0.0,
         };
         let t = threshold_for_rate(0.2, &c, 1.0);
         assert!((alarm_rate_per_hour(t, &c, 1.0) - 0.2).abs() < 1e-6);

@@ -13,7 +13,7 @@
 
 use super::axis_track::{AxisTrack, TrackConfig};
 use super::blocks::InstrumentModel;
-use super::change::{AxisBlocks, Candidate, ScanConfig, scan, threshold_for_rate};
+use super::change::{AxisBlocks, CLEAN_STAT, Candidate, ScanConfig, scan, threshold_for_rate};
 use super::fuse::Gaussian;
 use super::ratio::RatioEstimate;
 use super::segment_solve::RunRatio;
@@ -123,12 +123,14 @@ impl SegmentTracker {
             bias_term: true,
             hac_lags: (cfg.hac_s / cfg.block_s).round() as usize,
         };
-        let scan = ScanConfig {
+        let mut scan = ScanConfig {
             window_blocks: (cfg.window_s / cfg.block_s).round() as usize,
             min_after: MIN_AFTER,
             min_before: MIN_BEFORE,
+            robust_from: 0.0,
         };
         let threshold = threshold_for_rate(cfg.false_alarms_per_hour, &scan, cfg.block_s);
+        scan.robust_from = CLEAN_STAT.min(threshold);
         let tracks = (0..axes)
             .map(|_| AxisTrack::new(track.clone(), None, None))
             .collect::<Result<Vec<_>>>()?;
