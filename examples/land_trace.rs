@@ -18,6 +18,7 @@ use flights::{Kind, NULL_KINDS, config};
 use massest::calibrate::{CalibrateConfig, Capture, from_ratios};
 use massest::detect::Severity;
 use massest::drag_law::DragLaw;
+use massest::estimate::fuse::Gaussian;
 use massest::pipeline::Pipeline;
 use massest::sample::{AxisSample, AxisSeries};
 use massest::settings;
@@ -43,8 +44,8 @@ struct Args {
 struct Traced {
     /// First LAND NOW: time, published mass, its sd.
     land: Option<[f64; 3]>,
-    /// Final per-axis ratio and sd.
-    ratio: Vec<Option<(f64, f64)>>,
+    /// Final per-axis ratio and its variance.
+    ratio: Vec<Option<Gaussian>>,
     /// Final published mass and sd.
     mass: Option<(f64, f64)>,
 }
@@ -70,11 +71,7 @@ fn trace(k: &Kind, seed: u64, laws: &[DragLaw]) -> Traced {
             if out.land.is_none() && o.alerts.iter().any(|a| a.severity == Severity::Critical) {
                 out.land = o.mass.map(|m| [o.t_s, m.mass, m.sd()]);
             }
-            out.ratio = o
-                .ratio
-                .iter()
-                .map(|r| r.map(|g| (g.mean, g.sd())))
-                .collect();
+            out.ratio = o.ratio.clone();
             out.mass = o.mass.map(|m| (m.mass, m.sd()));
         }
     }
@@ -105,7 +102,7 @@ fn main() {
         .map(|x| {
             let v: Vec<f64> = flights
                 .iter()
-                .filter_map(|t| t.ratio.get(x).copied().flatten().map(|r| r.0))
+                .filter_map(|t| t.ratio.get(x).copied().flatten().map(|r| r.mean))
                 .collect();
             v.iter().sum::<f64>() / v.len() as f64
         })
@@ -144,8 +141,8 @@ fn main() {
             let errs: Vec<f64> = mine
                 .iter()
                 .filter_map(|t| {
-                    let (a, sd) = t.ratio.get(x).copied().flatten()?;
-                    let m = l.mass(a, sd * sd).ok()?;
+                    let r = t.ratio.get(x).copied().flatten()?;
+                    let m = l.mass(r.mean, r.var).ok()?;
                     Some((m.mass - k.mass, m.sd()))
                 })
                 .map(|(e, _)| e)
@@ -153,8 +150,8 @@ fn main() {
             let sds: Vec<f64> = mine
                 .iter()
                 .filter_map(|t| {
-                    let (a, sd) = t.ratio.get(x).copied().flatten()?;
-                    Some(l.mass(a, sd * sd).ok()?.sd())
+                    let r = t.ratio.get(x).copied().flatten()?;
+                    Some(l.mass(r.mean, r.var).ok()?.sd())
                 })
                 .collect();
             let mean = errs.iter().sum::<f64>() / errs.len() as f64;

@@ -216,8 +216,6 @@ pub struct LogStats {
     pub rate_out_of_range: u64,
     /// IMU samples outside the replayed range.
     pub outside_range: u64,
-    /// Samples passed on.
-    pub used: u64,
     /// Measured IMU rate, Hz.
     pub imu_rate_hz: Option<f64>,
     /// The log's first and last time, us: record timestamps since the Unix
@@ -320,7 +318,6 @@ impl<F: FnMut(Input)> Feed<'_, F> {
             rejects: i.gate.rejects,
             rate_out_of_range: i.rate_out_of_range,
             outside_range: i.outside_range,
-            used: i.used,
             imu_rate_hz: i.gate.period_s().map(|p| 1.0 / p),
             span_us,
             ever_armed: i.ever_armed,

@@ -391,7 +391,7 @@ fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (FileStatus,
             FileStatus::TooShort,
             format!(
                 "{} usable flight samples, less than the {:.0} s an estimate needs: nothing estimated, no alert",
-                stats.used, cfg.driver.pipeline.min_window_s
+                stats.samples.used, cfg.driver.pipeline.min_window_s
             ),
         ),
         _ if !o.calibrated => (

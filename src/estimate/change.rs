@@ -292,10 +292,9 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
     // The blocks' own scale only raises a split's variance, so it only
     // lowers its statistic: a split below `robust_from` at the model scale
     // stays below it, and no decision depends on a statistic under it
-    // (clean, and not significant). So the
-    // median over the blocks, the scan's dearest part on a long segment,
-    // is taken only for the splits above it, with decisions as if taken
-    // for every split.
+    // (clean, and not significant). So the median over the blocks, the
+    // scan's dearest part on a long segment, is taken only for the splits
+    // above it, with decisions as if taken for every split.
     let pooled_at = |j: usize, robust: bool, scratch: &mut Vec<f64>| {
         let parts = axes
             .iter()
