@@ -51,6 +51,9 @@ impl LogRange {
 }
 
 /// What one message meant.
+// Nearly every message that means something is a sample: boxing it would
+// allocate per sample to shrink the rare variants.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Ingested {
     /// A flight sample for the estimators.
@@ -182,6 +185,7 @@ impl Ingest {
                             axes,
                             new_segment,
                             fill,
+                            vertical: None,
                         })
                     }
                     None => {

@@ -49,6 +49,53 @@ pub struct FlightSample {
     pub new_segment: bool,
     /// Samples missing just before this one (see [`Fill`]).
     pub fill: Option<Fill>,
+    /// The vertical (thrust) channel at this sample; None where the
+    /// vehicle streams no motor output or thrust demand.
+    pub vertical: Option<VerticalSample>,
+}
+
+/// Most motors a vertical sample carries (an octocopter).
+pub const MAX_MOTORS: usize = 8;
+
+/// Where a vertical sample's command comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ThrustSource {
+    /// Per-motor outputs (SERVO_OUTPUT_RAW, RCOU, actuator_outputs or
+    /// actuator_motors): preferred, since they are what the motors get.
+    Motors,
+    /// A collective thrust demand only (ATTITUDE_TARGET.thrust,
+    /// vehicle_thrust_setpoint, CTUN ThO, VFR_HUD.throttle): one value in
+    /// `motors[0]`, `motor_count` 1.
+    Demand,
+}
+
+/// The vertical channel at one IMU sample: the body-z specific force and
+/// the latest motor command and battery voltage held at it. The model the
+/// thrust estimator reads: `f_z = T / m`, `T = T_max(V) mean_i c(x_i)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VerticalSample {
+    /// Specific force along the thrust axis, up positive (`-accel z` on
+    /// FRD axes: about +9.81 in hover), m/s^2.
+    pub specific_force: f64,
+    /// Motor outputs as fractions of their output range, 0 (minimum PWM)
+    /// to 1 (maximum); the first `motor_count` are used.
+    pub motors: [f32; MAX_MOTORS],
+    /// Motors in `motors` (1 for a collective demand).
+    pub motor_count: u8,
+    /// What `motors` holds.
+    pub source: ThrustSource,
+    /// Battery terminal voltage, V, where it is streamed.
+    pub voltage_v: Option<f32>,
+    /// Battery current, A, where it is streamed.
+    pub current_a: Option<f32>,
+}
+
+impl VerticalSample {
+    /// The used motor outputs.
+    pub fn outputs(&self) -> &[f32] {
+        &self.motors[..usize::from(self.motor_count).min(MAX_MOTORS)]
+    }
 }
 
 impl FlightSample {
@@ -125,6 +172,47 @@ pub struct AxisSeries {
     pub accel: Vec<f64>,
     /// Pilot's attitude reference, rad.
     pub reference: Vec<f64>,
+}
+
+/// The vertical channel of a flight, one entry per IMU sample (as
+/// [`VerticalSample`], held at the IMU's rate): what the simulator makes
+/// and the log writers write.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct VerticalSeries {
+    /// Specific force along the thrust axis, up positive, m/s^2.
+    pub specific_force: Vec<f64>,
+    /// Motor outputs, fractions of their range; the first `motor_count`.
+    pub motors: Vec<[f32; MAX_MOTORS]>,
+    /// Motors per entry of `motors`.
+    pub motor_count: u8,
+    /// Battery terminal voltage, V.
+    pub voltage_v: Vec<f32>,
+    /// Battery current, A.
+    pub current_a: Vec<f32>,
+}
+
+impl VerticalSeries {
+    /// Sample `k` as the estimators see it (motor outputs as the source).
+    pub fn sample(&self, k: usize) -> VerticalSample {
+        VerticalSample {
+            specific_force: self.specific_force[k],
+            motors: self.motors[k],
+            motor_count: self.motor_count,
+            source: ThrustSource::Motors,
+            voltage_v: self.voltage_v.get(k).copied(),
+            current_a: self.current_a.get(k).copied(),
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.specific_force.len()
+    }
+
+    /// True when there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.specific_force.is_empty()
+    }
 }
 
 /// A borrowed window of an [`AxisSeries`].

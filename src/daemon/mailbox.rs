@@ -153,6 +153,7 @@ mod tests {
             axes: [a, a],
             new_segment: false,
             fill: None,
+            vertical: None,
         };
         (s, Instant::now())
     }

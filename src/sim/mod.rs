@@ -198,6 +198,8 @@ pub struct Flight {
     pub roll_angle: Vec<f64>,
     /// True pitch angle per sample, rad (when simulated).
     pub pitch_angle: Option<Vec<f64>>,
+    /// The vertical (thrust) channel, when simulated.
+    pub vertical: Option<crate::sample::VerticalSeries>,
 }
 
 impl Flight {
@@ -228,6 +230,7 @@ impl Flight {
                     ],
                     new_segment: k == 0,
                     fill: None,
+                    vertical: self.vertical.as_ref().map(|v| v.sample(k)),
                 }
             })
             .collect()
@@ -263,6 +266,7 @@ pub fn simulate(s: &Scenario) -> Flight {
         true_mass,
         roll_angle,
         pitch_angle,
+        vertical: None,
     }
 }
 
