@@ -3,8 +3,8 @@
 //! estimation of a quadcopter using IMU data", ICUAS 2017.
 //!
 //! Layers, bottom up (nothing imports upward, no two files import each
-//! other): [`error`], [`units`], [`model`], [`drag_law`], [`signal`] and
-//! [`sample`]; the estimators in [`estimate`]; the simulator [`sim`] and
+//! other): [`error`], [`units`], [`model`], [`drag_law`], [`thrust_curve`], [`signal`]
+//! and [`sample`]; the estimators in [`estimate`]; the simulator [`sim`] and
 //! the Monte Carlo [`mc`]. Above them the data path: [`config`], [`gate`],
 //! [`detect`], the pipeline's parts in [`decide`] and
 //! [`pipeline`], which runs them; the readers [`mavlink`], [`logs`] and
@@ -39,4 +39,5 @@ pub mod sample;
 pub mod settings;
 pub mod signal;
 pub mod sim;
+pub mod thrust_curve;
 pub mod units;
