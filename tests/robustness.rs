@@ -132,6 +132,22 @@ async fn every_case_sent_as_datagrams_to_the_daemon() {
             serde_json::from_str(&std::fs::read_to_string(&status).unwrap()).unwrap();
         assert_eq!(st["alerts"], 0, "{}: an alert from bad data: {st}", c.name);
         assert!(report.messages > 1000, "{}: {report:?}", c.name);
+        // the status file counts frames as a replay summary counts a
+        // tlog's records: `read` is the sum over `by_type`
+        let m = &st["messages"];
+        let by_type: u64 = m["by_type"]
+            .as_object()
+            .expect("messages.by_type")
+            .values()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        assert_eq!(m["read"].as_u64(), Some(by_type), "{}: {m}", c.name);
+        assert_eq!(m["read"].as_u64(), Some(report.messages), "{}", c.name);
+        assert!(
+            m["by_type"]["HEARTBEAT"].as_u64() > Some(10),
+            "{}: {m}",
+            c.name
+        );
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -18,11 +18,14 @@ use super::vehicle::VehicleState;
 use crate::config::{Config, ImuSource, LandAction};
 use crate::detect::Severity;
 use crate::ingest::{Ingest, Ingested, SampleCounters};
+use crate::logs::RecordStats;
+use crate::logs::id_counts::IdCounts;
 use crate::mavlink::dialect::{
     HIGHRES_IMU_DATA, MavCmd, MavMessage, MavResult, RAW_IMU_DATA, RC_CHANNELS_DATA,
     SCALED_IMU_DATA, SCALED_IMU2_DATA, SCALED_IMU3_DATA,
 };
 use crate::mavlink::encode;
+use crate::mavlink::frame::Catalogue;
 use crate::pipeline::Output;
 use crate::sample::Control;
 use ::mavlink::MessageData;
@@ -52,6 +55,10 @@ pub(super) struct Session {
     publisher: Publisher,
     /// Every counter of the status file (and of the [`Report`] at the end).
     status: Status,
+    /// Frames received and used, per message id (into `status.messages`).
+    frames: IdCounts,
+    /// The message ids' names.
+    catalogue: Catalogue,
     status_file: Option<StatusFile>,
     started: Instant,
     /// Tell systemd about readiness and the watchdog.
@@ -82,6 +89,8 @@ impl Session {
             vehicle: VehicleState::default(),
             publisher,
             status,
+            frames: IdCounts::default(),
+            catalogue: Catalogue::default(),
             status_file,
             started: now,
             notify,
@@ -195,8 +204,11 @@ impl Session {
             }
             None => None,
         };
+        let id = raw.message_id();
+        let name = self.catalogue.lookup(id).map_or("UNKNOWN", |(_, n)| n);
+        self.frames.count(id, name);
         let Some((h, msg)) = link::decode(raw) else {
-            self.status.messages.corrupt += 1;
+            self.status.messages.undecodable += 1;
             return;
         };
         let trusted = verdict.is_none_or(|v| v == Verdict::Valid);
@@ -211,7 +223,6 @@ impl Session {
         trusted: bool,
         now: Instant,
     ) {
-        self.status.messages.read += 1;
         let t_s = (now - self.started).as_secs_f64();
         match self
             .ingest
@@ -403,7 +414,7 @@ impl Session {
         if now >= self.next_log {
             self.next_log = now + Duration::from_secs_f64(self.cfg.daemon.log_interval_s);
             tracing::info!(
-                messages = self.status.messages.read,
+                messages = self.frames.total(),
                 samples = self.ingest.used,
                 queue_drops = self.handover.dropped(),
                 rejected = ?self.ingest.gate.rejects,
@@ -447,6 +458,13 @@ impl Session {
     /// The counters of every part into the status.
     fn refresh_status(&mut self) {
         let s = &mut self.status;
+        s.messages = RecordStats {
+            by_type: Default::default(),
+            read: 0,
+            missing_fields: self.ingest.decoder.counters.missing_fields,
+            ..std::mem::take(&mut s.messages)
+        };
+        self.frames.add_to(&mut s.messages);
         s.samples = SampleCounters {
             queue_drops: Some(self.handover.dropped()),
             ..SampleCounters::of(&self.ingest, &self.ingest.decoder.counters)

@@ -3,6 +3,7 @@
 
 use crate::detect::Alert;
 use crate::ingest::SampleCounters;
+use crate::logs::RecordStats;
 use crate::pipeline::Output;
 use serde::Serialize;
 use std::path::Path;
@@ -24,20 +25,14 @@ pub struct Estimate {
     pub ratio: Vec<Option<f64>>,
 }
 
-/// Frame counters, as in a replay summary.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct Messages {
-    /// Frames received and used (signature accepted where signing is on).
-    pub read: u64,
-    /// Frames that did not parse.
-    pub corrupt: u64,
-}
-
 /// Everything the status file says.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Status {
-    /// Frames.
-    pub messages: Messages,
+    /// Frames, counted as a replay summary counts a tlog's records
+    /// (`read` and `by_type` of the frames received and used: signature
+    /// accepted where signing is on; `corrupt` receives that did not
+    /// frame; `undecodable` frames whose payload did not decode).
+    pub messages: RecordStats,
     /// Samples.
     pub samples: SampleCounters,
     /// Measured IMU rate, Hz.

@@ -5,6 +5,7 @@
 
 pub mod dataflash;
 pub mod format;
+pub mod id_counts;
 pub mod simulated;
 pub mod tlog;
 pub mod ulog;

@@ -14,6 +14,7 @@
 //! decodes.
 
 use crate::logs::Resync;
+use crate::logs::id_counts::IdCounts;
 use crate::logs::window::Window;
 use crate::mavlink::dialect::MavMessage;
 use crate::mavlink::frame::{Catalogue, Invalid, Parse, parse};
@@ -210,50 +211,6 @@ enum Step {
     NeedMore,
     Unknown(usize),
     Bad,
-}
-
-/// Records read per message id, with the id's name: counted by id (a
-/// table for the ids below 256), the by-name map of [`TlogStats`] built
-/// only when the counters are asked for (looking the name up in it for
-/// every record was 2.5 % of a replay).
-#[derive(Debug, Clone, Default)]
-struct IdCounts {
-    /// For ids below 256: 1 + the index in `seen`, 0 when not seen.
-    slot: Vec<u16>,
-    /// Id, name and records, in the order first seen.
-    seen: Vec<(u32, &'static str, u64)>,
-}
-
-impl IdCounts {
-    fn count(&mut self, id: u32, name: &'static str) {
-        if self.slot.is_empty() {
-            self.slot = vec![0; 256];
-        }
-        let i = match self.slot.get(id as usize) {
-            Some(&s) if s > 0 => usize::from(s) - 1,
-            _ => match self.seen.iter().position(|e| e.0 == id) {
-                Some(i) => i,
-                None => {
-                    self.seen.push((id, name, 0));
-                    let i = self.seen.len() - 1;
-                    if let (Some(s), Ok(k)) = (self.slot.get_mut(id as usize), u16::try_from(i + 1))
-                    {
-                        *s = k;
-                    }
-                    i
-                }
-            },
-        };
-        self.seen[i].2 += 1;
-    }
-
-    /// Adds the counts to `stats` (its records read and per type).
-    fn add_to(&self, stats: &mut TlogStats) {
-        for &(_, name, n) in &self.seen {
-            stats.read += n;
-            *stats.by_type.entry(name.to_string()).or_default() += n;
-        }
-    }
 }
 
 /// Writes records.
