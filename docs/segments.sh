@@ -104,8 +104,12 @@ for c in $cases; do
       echo "quiet600: unchanged 10-minute flights"; quiet 600 20 q600 ;;
     mismatch)
       # the mismatch vehicle (rotor drag on thrust, body drag, gusts, climb) with gamma 0.5
+      # each calibration flight its own seed: on one seed both share their
+      # gusts and noise, their errors alike, which the law's fit takes as independent
+      seed=77
       for m in 0.455 0.582; do
-        $M simulate --mass $m --duration 90 --mismatch --drag-exponent 0.5 --seed 77 --out "mm-cal-$m.tlog" > /dev/null
+        $M simulate --mass $m --duration 90 --mismatch --drag-exponent 0.5 --seed $seed --out "mm-cal-$m.tlog" > /dev/null
+        seed=$((seed + 1))
       done
       $M calibrate --flight mm-cal-0.455.tlog:0.455 --flight mm-cal-0.582.tlog:0.582 --out cal-mm.json > /dev/null
       n=$(count 100)

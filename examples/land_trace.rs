@@ -248,8 +248,8 @@ fn main() {
     }
     // each calibration flight alone (its ratio and stated variance, as the
     // calibration takes them): spread against the stated sd, and the
-    // correlation of the two masses' errors (the harness flies both
-    // masses with one seed)
+    // correlation of the two masses' errors (each flight on its own
+    // seed, as `Kind::calibrated_laws` flies them)
     let cfg = CalibrateConfig {
         drag_exponent: Some(truth.gamma),
         ..settings::calibrate(&settings::defaults(), None)
@@ -264,9 +264,11 @@ fn main() {
         .map(|c| {
             masses
                 .iter()
-                .map(|m| {
+                .zip(0..)
+                .map(|(m, mi)| {
                     let mut cap = Capture::new(*m);
-                    for s in simulate(&k.scenario(*m, 90.0, cal_seed(1000 + c))).samples() {
+                    let seed = cal_seed(1000 + c) + mi;
+                    for s in simulate(&k.scenario(*m, 90.0, seed)).samples() {
                         cap.push(&s);
                     }
                     let r = cap.ratios("cal", &cfg).expect("a calibration flight");
@@ -304,7 +306,7 @@ fn main() {
             let v0: f64 = e0.iter().map(|a| (a - m0).powi(2)).sum();
             let v1: f64 = e1.iter().map(|b| (b - m1).powi(2)).sum();
             println!(
-                "axis {x}: correlation of the two calibration flights' ratio errors (same seed): {:.2}",
+                "axis {x}: correlation of the two calibration flights' ratio errors (own seeds): {:.2}",
                 cov / (v0 * v1).sqrt()
             );
         }

@@ -12,8 +12,9 @@ use crate::calibration::{AXES, AxisCalibration, Calibration, FORMAT, Source, VER
 use crate::drag_law::{DragLaw, ReferenceFlight};
 use crate::estimate::fuse::{Gaussian, fuse};
 use crate::estimate::iv::{self, IvOptions};
+use crate::estimate::segments;
 use crate::ingest::ReaderConfig;
-use crate::sample::{AxisSeries, FlightSample};
+use crate::sample::{AxisSeries, AxisView, FlightSample};
 use std::collections::BTreeMap;
 use thiserror::Error;
 
@@ -131,9 +132,8 @@ impl Capture {
                 .segments
                 .iter()
                 .filter(|seg| seg[axis].len() >= min_len)
-                .filter_map(|seg| iv::estimate(&seg[axis].view(), period, &cfg.iv).ok())
-                .filter(|e| e.rel_sd() <= cfg.max_rel_sd)
-                .map(|e| Gaussian::new(e.a, e.var_a))
+                .filter_map(|seg| segment_ratio(&seg[axis].view(), period, &cfg.iv))
+                .filter(|e| e.sd() <= cfg.max_rel_sd * e.mean.abs())
                 .collect();
             *slot = fuse(&estimates);
         }
@@ -151,6 +151,34 @@ impl Capture {
             rate_hz: 1.0 / period,
         })
     }
+}
+
+/// One calibration segment's ratio: the batch IV's value with the larger
+/// of its variance and the segment estimator's stated one over the same
+/// samples ([`segments::estimate_view`]: the largest of the block
+/// sandwich, the blocks' empirical variance with their neighbours'
+/// correlation, and the scaled white-noise one).
+///
+/// ```text
+/// a = a_IV,   var a = max(var_IV, var_seg)
+/// ```
+///
+/// The batch IV's variance (an AR sandwich of the residual) holds where
+/// the model does; on a vehicle with physics it does not model (drag
+/// that varies with thrust, gusts: `simulate --mismatch`) the error
+/// wanders slowly and only the blocks' scatter sees it. With the batch
+/// IV's variance alone the mismatch vehicle's calibrations stated a mass
+/// sd a third to a half of their error, and LAND NOW fired on unchanged
+/// flights 0.04 kg under the limit (docs/results.md, null rate). The
+/// pipeline's segments state the same largest variance, so a calibration
+/// is now as certain as a flight of the same length, not more.
+fn segment_ratio(view: &AxisView<'_>, period: f64, opts: &IvOptions) -> Option<Gaussian> {
+    let batch = iv::estimate(view, period, opts).ok()?;
+    let var = match segments::estimate_view(view, period) {
+        Ok(seg) if seg.var_a.is_finite() => batch.var_a.max(seg.var_a),
+        _ => batch.var_a,
+    };
+    Some(Gaussian::new(batch.a, var))
 }
 
 /// One flight's ratio per axis, from [`Capture::ratios`].

@@ -83,10 +83,14 @@ impl Kind {
     /// A calibration as a pilot would make it: three 90 s flights at
     /// 0.455 kg (paper scenario, gamma 0), or 90 s flights at 0.455 and
     /// 0.582 kg with gamma fitted (mismatch), as docs/segments.sh does.
+    /// Every flight has its own seed: two flights on one seed share their
+    /// gusts and noise, so their ratio errors are alike and the fitted law
+    /// is off by about as much at every mass, while the fit treats them as
+    /// independent and states a third less.
     pub fn calibrated_laws(&self, seed: u64) -> Vec<DragLaw> {
         let cfg = settings::calibrate(&settings::defaults(), None);
         let flights: Vec<(f64, u64)> = if self.mismatch {
-            vec![(0.455, seed), (0.582, seed)]
+            vec![(0.455, seed), (0.582, seed + 1)]
         } else {
             (1..=3).map(|k| (0.455, seed + k)).collect()
         };
