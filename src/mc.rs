@@ -12,6 +12,8 @@
 use crate::drag_law::{DragLaw, MassEstimate, ReferenceFlight};
 use crate::estimate::fuse::{Gaussian, fuse};
 use crate::estimate::{Method, RatioEstimate, estimate_all};
+use crate::sample::AxisSeries;
+use crate::signal::decimate::{Decimation, decimate_axis};
 use crate::sim::{Scenario, simulate};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -35,6 +37,10 @@ pub struct McConfig {
     pub drag_exponent: f64,
     /// Sample rate, Hz (the paper: 200).
     pub rate_hz: f64,
+    /// The rate the flight is logged at, Hz, and how (None: as flown):
+    /// the vehicle senses and controls at `rate_hz`, the estimator gets
+    /// every `rate_hz / log_rate_hz`-th sample (see [`crate::signal::decimate`]).
+    pub log_rate: Option<(f64, Decimation)>,
     /// Window lengths for the window study, s (empty: none).
     pub windows_s: Vec<f64>,
     /// Methods to run.
@@ -50,6 +56,7 @@ impl Default for McConfig {
             gyro_bias: 0.0,
             drag_exponent: 0.0,
             rate_hz: 200.0,
+            log_rate: None,
             windows_s: Vec::new(),
             methods: Method::ALL.to_vec(),
         }
@@ -123,6 +130,13 @@ pub struct McResult {
     pub drag_exponent: f64,
     /// Sample rate, Hz.
     pub rate_hz: f64,
+    /// The rate the estimator got, Hz, when the flight was logged at a
+    /// lower rate than flown.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub log_rate_hz: Option<f64>,
+    /// How it was decimated: "averaged" (anti-alias boxcar) or "plain".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub decimation: Option<&'static str>,
     /// Tables per method name.
     pub methods: BTreeMap<String, MethodTables>,
     /// Window study: per method, per window length in s, per pair.
@@ -153,6 +167,11 @@ fn dataset_seed(seed: u64, run: usize, mass: usize) -> u64 {
     z ^ (z >> 31)
 }
 
+/// The whole number of flown samples per logged one (at least 1).
+pub fn decimation_factor(rate_hz: f64, log_rate_hz: f64) -> usize {
+    (rate_hz / log_rate_hz).round().max(1.0) as usize
+}
+
 fn one_run(cfg: &McConfig, run: usize) -> RunEstimates {
     let mut full = Vec::new();
     let mut windows = vec![Vec::new(); cfg.windows_s.len()];
@@ -162,14 +181,23 @@ fn one_run(cfg: &McConfig, run: usize) -> RunEstimates {
         s.gyro_bias = cfg.gyro_bias;
         s.gamma = cfg.drag_exponent;
         let f = simulate(&s);
-        let axes: Vec<_> = std::iter::once(&f.roll).chain(f.pitch.as_ref()).collect();
+        let flown: Vec<_> = std::iter::once(&f.roll).chain(f.pitch.as_ref()).collect();
+        let (axes, ts): (Vec<AxisSeries>, f64) = match cfg.log_rate {
+            None => (flown.into_iter().cloned().collect(), s.ts),
+            Some((hz, how)) => {
+                let r = decimation_factor(cfg.rate_hz, hz);
+                let axes = flown.iter().map(|a| decimate_axis(a, r, how)).collect();
+                (axes, s.ts * r as f64)
+            }
+        };
+        let n = axes[0].gyro.len();
         full.push(
             axes.iter()
-                .map(|a| estimate_all(&a.view(), s.ts, &cfg.methods))
+                .map(|a| estimate_all(&a.view(), ts, &cfg.methods))
                 .collect(),
         );
         for (w, &len_s) in cfg.windows_s.iter().enumerate() {
-            let k = ((len_s / s.ts).round() as usize).min(s.n);
+            let k = ((len_s / ts).round() as usize).min(n);
             let ms: Vec<Method> = cfg
                 .methods
                 .iter()
@@ -178,7 +206,7 @@ fn one_run(cfg: &McConfig, run: usize) -> RunEstimates {
                 .collect();
             windows[w].push(
                 axes.iter()
-                    .map(|a| estimate_all(&a.window(s.n - k, s.n), s.ts, &ms))
+                    .map(|a| estimate_all(&a.window(n - k, n), ts, &ms))
                     .collect(),
             );
         }
@@ -336,6 +364,11 @@ pub fn run(cfg: &McConfig) -> McResult {
         gyro_bias: cfg.gyro_bias,
         drag_exponent: cfg.drag_exponent,
         rate_hz: cfg.rate_hz,
+        log_rate_hz: cfg.log_rate.map(|(hz, _)| hz),
+        decimation: cfg.log_rate.map(|(_, how)| match how {
+            Decimation::Averaged => "averaged",
+            Decimation::Plain => "plain",
+        }),
         methods,
         windows,
         drag_law,

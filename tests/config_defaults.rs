@@ -170,5 +170,7 @@ fn every_rule_broken_alone_is_refused_naming_the_key() {
         );
         checked += 1;
     }
-    assert!(checked >= 4, "{checked}");
+    // input.max_rate_hz >= input.min_rate_hz cannot be broken alone at the
+    // default min_rate_hz, 20 Hz, the bottom of max_rate_hz's range
+    assert!(checked >= 3, "{checked}");
 }

@@ -176,14 +176,13 @@ fn the_imu_instance_picks_imu_or_imu2_or_the_i_column() {
 }
 
 /// GIVEN the ArduCopter 4.5 logs, opened after their arming (no EV 10, no
-/// ARM 1: AUTO_ARMED, EV 15, is their first sign of it) WHEN replayed with
-/// the IMU rate floor below their 25 Hz THEN their flight is found
-/// (samples reach the estimators), and nothing is alerted.
+/// ARM 1: AUTO_ARMED, EV 15, is their first sign of it), their IMU at
+/// 25 Hz WHEN replayed with the default settings (the IMU rate floor at
+/// 20 Hz) THEN their flight is found (samples reach the estimators), and
+/// nothing is alerted.
 #[test]
 fn logs_opened_after_arming_are_armed_from_auto_armed() {
-    let mut c = settings::defaults();
-    c.input.min_rate_hz = 20.0;
-    let cfg = settings::replay(&c);
+    let cfg = settings::replay(&settings::defaults());
     for name in [
         "quiver-pt1_f001_00000087.BIN",
         "quiver-pt1_f002_00000090.BIN",

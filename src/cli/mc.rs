@@ -4,6 +4,7 @@ use super::usage::{Axes, UsageError};
 use anyhow::Context;
 use massest::estimate::Method;
 use massest::mc::{self, MASSES, McConfig, McResult, worst_pair_rmse};
+use massest::signal::decimate::Decimation;
 use std::path::PathBuf;
 
 /// `massest mc` flags.
@@ -27,6 +28,14 @@ pub struct Args {
     /// Sample rate of the simulated IMU, Hz (the paper: 200).
     #[arg(long, default_value_t = 200.0)]
     pub rate: f64,
+    /// Log the flight at this rate, Hz: the vehicle senses and controls at
+    /// --rate, the estimator gets the log (a whole divisor of --rate).
+    #[arg(long)]
+    pub log_rate: Option<f64>,
+    /// Decimate to --log-rate by keeping every n-th sample, without the
+    /// anti-alias boxcar (the mean of the n samples).
+    #[arg(long, requires = "log_rate")]
+    pub plain_decimation: bool,
     /// Window lengths for the sliding-window study, s (e.g. 10,20,30,55).
     #[arg(long, value_delimiter = ',')]
     pub windows: Vec<f64>,
@@ -51,6 +60,18 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         ))
         .into());
     }
+    if let Some(hz) = a.log_rate {
+        let r = massest::mc::decimation_factor(a.rate, hz);
+        if !(hz.is_finite() && hz >= 20.0 && hz <= a.rate)
+            || (a.rate / hz - r as f64).abs() > 1e-9 * r as f64
+        {
+            return Err(UsageError(format!(
+                "--log-rate {hz}: must be at least 20 Hz and a whole divisor of --rate {}",
+                a.rate
+            ))
+            .into());
+        }
+    }
     if massest::drag_law::check_gamma(a.drag_exponent).is_err() {
         return Err(UsageError(format!(
             "--drag-exponent {} outside {}",
@@ -73,6 +94,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         gyro_bias: a.gyro_bias,
         drag_exponent: a.drag_exponent,
         rate_hz: a.rate,
+        log_rate: a.log_rate.map(|hz| {
+            let how = if a.plain_decimation {
+                Decimation::Plain
+            } else {
+                Decimation::Averaged
+            };
+            (hz, how)
+        }),
         windows_s: a.windows,
         methods: Method::ALL.to_vec(),
     };
@@ -95,8 +124,18 @@ pub fn render(r: &McResult) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "massest mc: {} runs, seed {}, axes {}, {} Hz, gyro bias {} rad/s, drag exponent {}, {:.1} s",
-        r.runs, r.seed, r.axes, r.rate_hz, r.gyro_bias, r.drag_exponent, r.elapsed_s
+        "massest mc: {} runs, seed {}, axes {}, {} Hz{}, gyro bias {} rad/s, drag exponent {}, {:.1} s",
+        r.runs,
+        r.seed,
+        r.axes,
+        r.rate_hz,
+        match (r.log_rate_hz, r.decimation) {
+            (Some(hz), Some(how)) => format!(" logged at {hz} Hz ({how})"),
+            _ => String::new(),
+        },
+        r.gyro_bias,
+        r.drag_exponent,
+        r.elapsed_s
     );
     let names: Vec<&String> = r.methods.keys().collect();
     let _ = writeln!(

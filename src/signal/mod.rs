@@ -3,6 +3,7 @@
 //! orthonormal basis for high-order models, and AR noise models.
 
 pub mod ar;
+pub mod decimate;
 pub mod filter;
 pub mod obf;
 pub mod solve;
