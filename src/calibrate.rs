@@ -111,7 +111,13 @@ impl Capture {
     }
 
     /// The flight's ratio per axis: every segment of at least
-    /// `min_segment_s` estimated with the IV, fused by the variances.
+    /// `min_segment_s` estimated with the IV, fused by the variances. A
+    /// segment whose ratio is at its floor ([`crate::model::RATIO_FLOOR`])
+    /// is no estimate and left out; one less certain than `max_rel_sd` is
+    /// left out where the axis has a more certain one (else the axis is
+    /// what its segments give, its sd saying how little). An axis the
+    /// flight gives nothing on has none; the flight is refused only when
+    /// neither axis has an estimate.
     pub fn ratios(
         &self,
         label: &str,
@@ -127,19 +133,24 @@ impl Capture {
         let min_len = (cfg.min_segment_s / period).ceil() as usize;
         let mut per_axis = [None, None];
         for (axis, slot) in per_axis.iter_mut().enumerate() {
-            let estimates: Vec<Gaussian> = self
+            let estimates: Vec<_> = self
                 .segments
                 .iter()
                 .filter(|seg| seg[axis].len() >= min_len)
                 .filter_map(|seg| iv::estimate(&seg[axis].view(), period, &cfg.iv).ok())
-                .filter(|e| e.rel_sd() <= cfg.max_rel_sd)
+                .filter(|e| crate::model::is_ratio_estimate(e.a))
+                .collect();
+            let certain = estimates.iter().any(|e| e.rel_sd() <= cfg.max_rel_sd);
+            let kept: Vec<Gaussian> = estimates
+                .iter()
+                .filter(|e| !certain || e.rel_sd() <= cfg.max_rel_sd)
                 .map(|e| Gaussian::new(e.a, e.var_a))
                 .collect();
-            *slot = fuse(&estimates);
+            *slot = fuse(&kept);
         }
-        if per_axis[0].is_none() {
+        if per_axis.iter().all(Option::is_none) {
             return Err(unusable(format!(
-                "no roll-axis estimate: no in-flight segment of {:.0} s with enough manoeuvring",
+                "no estimate on either axis: no in-flight segment of {:.0} s whose roll or pitch moved enough to show the drag (every ratio at its floor)",
                 cfg.min_segment_s
             )));
         }
@@ -245,6 +256,12 @@ pub fn from_ratios(
             },
         );
     }
+    let Some(first) = axes.values().next() else {
+        return Err(CalibrateError::Fit(
+            "no axis that every flight estimates: calibrate on flights that share an axis".into(),
+        ));
+    };
+    let first_gamma = first.law.gamma;
     let fitted = cfg.drag_exponent.is_none() && distinct >= 2;
     let gammas: Vec<Gaussian> = axes
         .values()
@@ -252,7 +269,7 @@ pub fn from_ratios(
         .collect();
     let (gamma, gamma_sd) = match fuse(&gammas) {
         Some(g) if fitted => (g.mean, g.sd()),
-        _ => (axes["roll"].law.gamma, 0.0),
+        _ => (first_gamma, 0.0),
     };
     let mut rates: Vec<f64> = ratios.iter().map(|r| r.rate_hz).collect();
     rates.sort_by(f64::total_cmp);

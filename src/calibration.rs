@@ -92,10 +92,20 @@ pub struct Calibration {
 pub const AXES: [&str; 2] = ["roll", "pitch"];
 
 impl Calibration {
-    /// The laws in pipeline order (roll, then pitch), as many as calibrated.
+    /// The laws of the calibrated axes in pipeline order (roll, then
+    /// pitch); [`Calibration::axis_indices`] says which axes they are.
     pub fn laws(&self) -> Vec<DragLaw> {
         AXES.iter()
-            .map_while(|a| self.axes.get(*a).map(|c| c.law))
+            .filter_map(|a| self.axes.get(*a).map(|c| c.law))
+            .collect()
+    }
+
+    /// The calibrated axes as indices into [`AXES`] (0 roll, 1 pitch), in
+    /// the order of [`Calibration::laws`]: a flight that estimated only
+    /// its pitch calibrates only the pitch.
+    pub fn axis_indices(&self) -> Vec<usize> {
+        (0..AXES.len())
+            .filter(|&i| self.axes.contains_key(AXES[i]))
             .collect()
     }
 
@@ -120,8 +130,8 @@ impl Calibration {
                 cal.format, cal.version
             )));
         }
-        if !cal.axes.contains_key("roll") {
-            return Err(bad("no roll axis".into()));
+        if cal.axis_indices().is_empty() {
+            return Err(bad("no roll or pitch axis".into()));
         }
         for (name, a) in &cal.axes {
             let l = a.law;

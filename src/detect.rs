@@ -15,7 +15,10 @@
 //!   picked as the change time does not decide); then repeated every
 //!   `repeat_s` while it holds, and re-armed once it fails;
 //! - no land-now decision while the relative sd exceeds `max_rel_sd`
-//!   (too little excitation), said once until the information returns.
+//!   (too little excitation). That is information about the estimate, not
+//!   an alert: it is a state ([`Detector::too_little_manoeuvring`]) that
+//!   the outputs, the status file and a replay's summary carry, never a
+//!   STATUSTEXT (a pilot flying a hover would get one per segment).
 
 use crate::drag_law::MassEstimate;
 use serde::Serialize;
@@ -45,7 +48,7 @@ pub enum Severity {
     Critical,
     /// A payload change.
     Warning,
-    /// Information (excitation).
+    /// Information (a calibration flight, the daemon's state).
     Info,
 }
 
@@ -78,7 +81,7 @@ pub struct Detector {
     z: f64,
     land_count: u32,
     last_land_s: Option<f64>,
-    low_excitation_said: bool,
+    low_excitation: bool,
 }
 
 impl Detector {
@@ -89,13 +92,20 @@ impl Detector {
             cfg,
             land_count: 0,
             last_land_s: None,
-            low_excitation_said: false,
+            low_excitation: false,
         }
     }
 
     /// The settings.
     pub fn config(&self) -> &DetectorConfig {
         &self.cfg
+    }
+
+    /// The latest estimate evaluated was too uncertain for a land-now
+    /// decision (its relative sd above `max_rel_sd`): the flight manoeuvres
+    /// too little for a mass of that precision.
+    pub fn too_little_manoeuvring(&self) -> bool {
+        self.low_excitation
     }
 
     /// A payload change decided now: its warning (None when it is smaller
@@ -123,19 +133,11 @@ impl Detector {
             return out;
         };
         let sd = e.sd();
-        if sd / e.mass > self.cfg.max_rel_sd {
+        self.low_excitation = sd / e.mass > self.cfg.max_rel_sd;
+        if self.low_excitation {
             self.land_count = 0;
-            if !self.low_excitation_said {
-                self.low_excitation_said = true;
-                out.push(alert(
-                    t_s,
-                    Severity::Info,
-                    "Mass estimator: too little manoeuvring".into(),
-                ));
-            }
             return out;
         }
-        self.low_excitation_said = false;
         if e.mass - self.z * sd > self.cfg.max_mass_kg {
             self.land_count += 1;
             let due = self
@@ -290,14 +292,18 @@ mod tests {
         assert!(d.payload(3.0, &small).is_none());
     }
 
+    /// GIVEN an estimate too uncertain for a decision WHEN evaluated THEN
+    /// no alert of any kind, and the state says so until a certain one.
     #[test]
-    fn uncertain_estimates_decide_nothing_and_say_so_once() {
+    fn uncertain_estimates_decide_nothing_and_are_a_state_not_an_alert() {
         let mut d = Detector::new(crate::settings::detector(&crate::settings::defaults()));
-        let first = d.evaluate(0.0, est(0.9, 0.2));
-        assert_eq!(first.len(), 1);
-        assert_eq!(first[0].severity, Severity::Info);
+        assert!(!d.too_little_manoeuvring());
+        assert!(d.evaluate(0.0, est(0.9, 0.2)).is_empty());
+        assert!(d.too_little_manoeuvring());
         assert!(d.evaluate(1.0, est(0.9, 0.2)).is_empty());
         assert!(d.evaluate(2.0, None).is_empty());
         assert!(d.evaluate(3.0, est(f64::NAN, 0.01)).is_empty());
+        assert!(d.evaluate(4.0, est(0.5, 0.005)).is_empty());
+        assert!(!d.too_little_manoeuvring());
     }
 }

@@ -10,7 +10,7 @@
 //! Pure: no I/O, no clock of its own, no threads.
 
 use crate::calibrate::{CalibrateConfig, Capture, from_ratios};
-use crate::calibration::Calibration;
+use crate::calibration::{AXES, Calibration};
 use crate::detect::Severity;
 use crate::drag_law::DragLaw;
 use crate::pipeline::{Output, Pipeline, PipelineConfig};
@@ -46,6 +46,10 @@ pub struct DriverConfig {
 pub struct Driver {
     cfg: DriverConfig,
     laws: Option<Vec<DragLaw>>,
+    /// The flight's axes the pipeline runs on, as indices into
+    /// [`AXES`] (0 roll, 1 pitch): both uncalibrated, the calibrated ones
+    /// otherwise (one law each, in order).
+    axes: Vec<usize>,
     pipeline: Option<Pipeline>,
     setup_error: Option<String>,
     /// The flight being captured, and whether a disarm ends it.
@@ -59,6 +63,7 @@ impl Driver {
         Self {
             cfg,
             laws: calibration.map(|c| c.laws()),
+            axes: calibration.map_or_else(|| (0..AXES.len()).collect(), |c| c.axis_indices()),
             pipeline: None,
             setup_error: None,
             capture: None,
@@ -119,7 +124,13 @@ impl Driver {
     }
 
     fn axes(&self) -> usize {
-        self.laws.as_ref().map_or(2, |l| l.len())
+        self.axes.len()
+    }
+
+    /// The names of the pipeline's axes, in its order ("roll", "pitch";
+    /// "pitch" alone where only the pitch is calibrated).
+    pub fn axis_names(&self) -> Vec<&'static str> {
+        self.axes.iter().map(|&i| AXES[i]).collect()
     }
 
     fn sample(&mut self, s: &FlightSample) {
@@ -151,14 +162,19 @@ impl Driver {
                 }
             }
         }
-        let axes = self.axes();
+        // the flight's axes the pipeline runs on, in its order
+        let mut axes = s.axes;
+        for (slot, &i) in axes.iter_mut().zip(&self.axes) {
+            *slot = s.axes[i];
+        }
+        let n = self.axes();
         let Some(p) = self.pipeline.as_mut() else {
             return;
         };
         if s.new_segment && !off {
             p.break_segment();
         }
-        if let Some(out) = p.push(s.sensor_s, &s.axes[..axes]) {
+        if let Some(out) = p.push(s.sensor_s, &axes[..n]) {
             self.events.push(Event::Output(Box::new(out)));
         }
     }
@@ -178,14 +194,19 @@ impl Driver {
             .and_then(|r| from_ratios(vec![r], &self.cfg.calibrate, unix_s));
         match made {
             Ok(cal) => {
-                let roll = &cal.axes["roll"];
+                // the roll's lambda, or the pitch's where only it is calibrated
+                let lambda = cal
+                    .axis_indices()
+                    .first()
+                    .and_then(|&i| cal.axes.get(AXES[i]))
+                    .map_or(f64::NAN, |a| a.lambda_ns_m);
                 let text = format!(
-                    "Calibrated: lambda {:.3} N s/m at {:.3} kg",
-                    roll.lambda_ns_m,
+                    "Calibrated: lambda {lambda:.3} N s/m at {:.3} kg",
                     c.mass_kg()
                 );
                 self.say(Severity::Info, text);
                 self.laws = Some(cal.laws());
+                self.axes = cal.axis_indices();
                 // the next flight starts a pipeline on the new laws
                 self.pipeline = None;
                 self.events.push(Event::Calibrated(Box::new(cal)));

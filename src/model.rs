@@ -26,6 +26,17 @@ use nalgebra::{Matrix3, Vector3};
 /// Standard gravity used by the model, m/s^2 (the paper's value).
 pub const G: f64 = 9.81;
 
+/// The lower end of [`LateralModel::fit_ratio`]'s search, 1/s. A ratio
+/// below it is Gauss-Newton walking off the search towards zero (down to
+/// about 1e-22): the data favour no drag at all (an attitude drift, a
+/// reference that does not move the axis), which is no estimate of it.
+pub const RATIO_FLOOR: f64 = 1e-3;
+
+/// Whether a ratio `a` is an estimate: above [`RATIO_FLOOR`], finite.
+pub fn is_ratio_estimate(a: f64) -> bool {
+    a.is_finite() && a >= RATIO_FLOOR
+}
+
 /// The discrete lateral model at one sample time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LateralModel {
@@ -109,6 +120,7 @@ impl LateralModel {
         };
         let mut best = (f64::INFINITY, 1.0);
         for i in 0..=240 {
+            // from RATIO_FLOOR = 1e-3 up to 1e3
             let a = 10f64.powf(-3.0 + 6.0 * i as f64 / 240.0);
             let c = cost(a);
             if c < best.0 {

@@ -184,6 +184,8 @@ impl Pipeline {
             segment_start_s: start,
             change,
             alerts,
+            too_little_manoeuvring: self.masses.calibrated()
+                && self.detector.too_little_manoeuvring(),
         }
     }
 

@@ -4,7 +4,7 @@
 //! the IMU's clock (sensor time); rows, alerts, segments and changes are
 //! given in log time, with the sensor time beside where it helps.
 
-use crate::calibration::{AXES, Calibration};
+use crate::calibration::Calibration;
 use crate::detect::{Alert, Severity};
 use crate::driver::{Driver, DriverConfig, Event};
 use crate::estimate::Method;
@@ -59,18 +59,22 @@ pub struct Row {
 }
 
 impl Row {
-    fn of(o: &Output, log_t_s: f64, to_log: f64) -> Self {
-        let axis = |i: usize| o.ratio.get(i).copied().flatten();
+    /// The row of output `o`, whose ratios are on the pipeline's `axes`.
+    fn of(o: &Output, axes: &[&str], log_t_s: f64, to_log: f64) -> Self {
+        let axis = |name: &str| {
+            let i = axes.iter().position(|a| *a == name)?;
+            o.ratio.get(i).copied().flatten()
+        };
         Self {
             t_s: log_t_s,
             mass_kg: o.mass.map(|m| m.mass),
             mass_sd_kg: o.mass.map(|m| m.sd()),
             change_kg: o.change_kg,
             mass_ekf_kg: o.mass_ekf.map(|m| m.mass),
-            a_roll: axis(0).map(|r| r.mean),
-            a_roll_sd: axis(0).map(|r| r.sd()),
-            a_pitch: axis(1).map(|r| r.mean),
-            a_pitch_sd: axis(1).map(|r| r.sd()),
+            a_roll: axis("roll").map(|r| r.mean),
+            a_roll_sd: axis("roll").map(|r| r.sd()),
+            a_pitch: axis("pitch").map(|r| r.mean),
+            a_pitch_sd: axis("pitch").map(|r| r.sd()),
             rel_sd: o.mass.map(|m| m.sd() / m.mass),
             segment_start_s: o.segment_start_s.map(|t| t + to_log),
             alerts: o
@@ -117,6 +121,9 @@ pub struct MethodSummary {
     pub mass_sd_kg: Option<f64>,
     /// Ratio and sd per axis, 1/s.
     pub ratio: BTreeMap<String, [f64; 2]>,
+    /// Per axis the pipeline ran that has no ratio in `ratio`: why.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub no_ratio: BTreeMap<String, String>,
     /// What a reader must know before using this method's numbers (the
     /// reference methods that are biased by design), else absent.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -254,6 +261,11 @@ pub struct Summary {
     pub changes: Vec<ChangeSummary>,
     /// Every alert raised.
     pub alerts: Vec<AlertSummary>,
+    /// What a pilot should know about the estimate (information, never an
+    /// alert: "too little manoeuvring" where the final mass is too
+    /// uncertain for a land-now decision).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
     /// Record counters (interface.md's `messages`), in any format.
     pub messages: RecordStats,
     /// Samples.
@@ -281,6 +293,7 @@ impl Summary {
             segments: Vec::new(),
             changes: Vec::new(),
             alerts: Vec::new(),
+            notes: Vec::new(),
             messages: RecordStats::default(),
             samples: SampleCounters::default(),
             range: None,
@@ -307,6 +320,7 @@ pub fn replay<R: Read>(
     mut on_row: impl FnMut(&Row),
 ) -> io::Result<Summary> {
     let mut driver = Driver::new(cfg.driver.clone(), calibration);
+    let axes = driver.axis_names();
     let mut alerts = Vec::new();
     let mut last: Option<Output> = None;
     // log time minus sensor time of the latest sample (the driver runs on
@@ -321,7 +335,7 @@ pub fn replay<R: Read>(
         }
         for ev in driver.feed(input) {
             if let Event::Output(out) = ev {
-                on_row(&Row::of(&out, log_t, to_log));
+                on_row(&Row::of(&out, &axes, log_t, to_log));
                 alerts.extend(out.alerts.iter().map(|a| AlertSummary::of(a, log_t)));
                 last = Some(*out);
             }
@@ -333,6 +347,7 @@ pub fn replay<R: Read>(
         calibrated: calibration.is_some(),
         setup_error: driver.setup_error().map(str::to_string),
         to_log,
+        axes,
     };
     Ok(summarise(file, &stats, outcome, alerts, cfg))
 }
@@ -344,6 +359,8 @@ struct Outcome<'a> {
     calibrated: bool,
     setup_error: Option<String>,
     to_log: f64,
+    /// The pipeline's axes by name, in its order.
+    axes: Vec<&'static str>,
 }
 
 fn status(stats: &LogStats, o: &Outcome<'_>, cfg: &ReplayConfig) -> (FileStatus, String) {
@@ -431,15 +448,30 @@ fn no_sample_reason(stats: &LogStats) -> String {
     }
 }
 
-fn method_summaries(p: &Pipeline) -> BTreeMap<String, MethodSummary> {
+/// Why an axis has no ratio though its estimator ran: at the floor.
+pub const AT_FLOOR: &str = "the ratio is at its floor (below 0.001 1/s): the flight shows no drag on this axis (too little manoeuvring on it, or an attitude drift); fly left-right manoeuvres on it";
+
+/// Why an axis has no ratio: no segment long enough with it.
+pub const NOT_SOLVED: &str = "no solve on this axis (no segment long enough)";
+
+fn method_summaries(p: &Pipeline, axes: &[&str]) -> BTreeMap<String, MethodSummary> {
     let laws = p.laws();
     let mut out = BTreeMap::new();
     for (method, per_axis) in p.method_estimates() {
         let mut ratio = BTreeMap::new();
+        let mut no_ratio = BTreeMap::new();
         let mut masses = Vec::new();
-        for (i, e) in per_axis.iter().enumerate() {
-            let Some(e) = *e else { continue };
-            ratio.insert(AXES[i].to_string(), [e.mean, e.sd()]);
+        for (i, (e, name)) in per_axis.iter().zip(axes).enumerate() {
+            let Some(e) = *e else {
+                no_ratio.insert(name.to_string(), NOT_SOLVED.to_string());
+                continue;
+            };
+            // a ratio at its floor is no estimate: nor is the mass it makes
+            if !crate::model::is_ratio_estimate(e.mean) {
+                no_ratio.insert(name.to_string(), AT_FLOOR.to_string());
+                continue;
+            }
+            ratio.insert(name.to_string(), [e.mean, e.sd()]);
             if let Some(m) = laws.and_then(|l| l[i].mass(e.mean, e.var).ok()) {
                 masses.push(m);
             }
@@ -451,6 +483,7 @@ fn method_summaries(p: &Pipeline) -> BTreeMap<String, MethodSummary> {
                 mass_kg: fused.map(|m| m.mass),
                 mass_sd_kg: fused.map(|m| m.sd()),
                 ratio,
+                no_ratio,
                 caveat: caveat(method),
             },
         );
@@ -471,7 +504,7 @@ fn caveat(m: Method) -> Option<String> {
     }
 }
 
-fn segment_summaries(p: &Pipeline, to_log: f64) -> Vec<SegmentSummary> {
+fn segment_summaries(p: &Pipeline, axes: &[&str], to_log: f64) -> Vec<SegmentSummary> {
     p.segments()
         .iter()
         .map(|s| SegmentSummary {
@@ -482,8 +515,8 @@ fn segment_summaries(p: &Pipeline, to_log: f64) -> Vec<SegmentSummary> {
             axes: s
                 .ratio
                 .iter()
-                .zip(AXES)
-                .filter(|(r, _)| r.is_some())
+                .zip(axes)
+                .filter(|(r, _)| r.is_some_and(|r| crate::model::is_ratio_estimate(r.mean)))
                 .map(|(_, n)| n.to_string())
                 .collect(),
         })
@@ -505,6 +538,19 @@ fn change_summaries(p: &Pipeline, to_log: f64) -> Vec<ChangeSummary> {
         .collect()
 }
 
+/// The notes of a summary: what the final output says about the estimate.
+fn notes(last: Option<&Output>, cfg: &ReplayConfig) -> Vec<String> {
+    let Some(o) = last.filter(|o| o.too_little_manoeuvring) else {
+        return Vec::new();
+    };
+    let rel = o.mass.map_or(f64::NAN, |m| m.sd() / m.mass);
+    vec![format!(
+        "too little manoeuvring: the mass's relative sd ({:.0} %) is above alerts.land_max_rel_sd ({:.0} %), so no land-now decision is made; fly left-right manoeuvres on both axes",
+        100.0 * rel,
+        100.0 * cfg.driver.pipeline.detector.max_rel_sd
+    )]
+}
+
 fn summarise(
     file: &str,
     stats: &LogStats,
@@ -513,7 +559,10 @@ fn summarise(
     cfg: &ReplayConfig,
 ) -> Summary {
     let (status, note) = status(stats, &o, cfg);
-    let estimates = o.pipeline.map(method_summaries).unwrap_or_default();
+    let estimates = o
+        .pipeline
+        .map(|p| method_summaries(p, &o.axes))
+        .unwrap_or_default();
     // the headline is the named method's estimate, the same numbers
     let method = Method::Ivb.name();
     let headline = estimates.get(method);
@@ -530,13 +579,14 @@ fn summarise(
         estimates,
         segments: o
             .pipeline
-            .map(|p| segment_summaries(p, o.to_log))
+            .map(|p| segment_summaries(p, &o.axes, o.to_log))
             .unwrap_or_default(),
         changes: o
             .pipeline
             .map(|p| change_summaries(p, o.to_log))
             .unwrap_or_default(),
         alerts,
+        notes: notes(o.last, cfg),
         messages: stats.messages.clone(),
         samples: stats.samples.clone(),
         range: cfg.reader.range,

@@ -5,11 +5,12 @@
 //! message name and topic exactly as pymavlink's DFReader and pyulog count
 //! them (`tests/data/real_flight_logs_counts.json`, made by
 //! `tests/data/make_real_flight_counts.py`), every log replayed without an
-//! error, and none raising an alert or a change, uncalibrated or with a
-//! calibration from a simulated flight.
+//! error, and none raising an alert of any kind or a change, uncalibrated,
+//! with a calibration from a simulated flight or calibrated on itself
+//! (on the axes it estimates); and the two halves of every estimated
+//! flight agreeing within 3 combined sd (docs/real-flights.md).
 
 use massest::calibration::Calibration;
-use massest::detect::Severity;
 use massest::logs::LogFormat;
 use massest::logs::simulated::write_flight;
 use massest::mavlink::flight_log::LogOptions;
@@ -50,9 +51,9 @@ fn run(name: &str, cfg: &ReplayConfig, cal: Option<&Calibration>) -> Summary {
     replay(&bytes[..], name, cfg, cal, |_| {}).unwrap()
 }
 
-/// No payload warning, no LAND NOW, no change: the one notice allowed is
-/// the detector's INFO that the flight manoeuvres too little for a mass
-/// of the wanted precision (true of these flights; not a mass alert).
+/// No alert of any kind (no payload warning, no LAND NOW, no INFO) and
+/// no change: that a flight manoeuvres too little for a mass of the
+/// wanted precision is a note of the summary, not an alert.
 fn no_alert(s: &Summary, what: &str) {
     assert!(
         !matches!(s.status, FileStatus::Error | FileStatus::NotALog),
@@ -60,12 +61,7 @@ fn no_alert(s: &Summary, what: &str) {
         s.status,
         s.note
     );
-    for a in &s.alerts {
-        assert!(
-            a.severity == Severity::Info && a.text == "Mass estimator: too little manoeuvring",
-            "{what}: alert {a:?}"
-        );
-    }
+    assert!(s.alerts.is_empty(), "{what}: alerts {:?}", s.alerts);
     assert!(s.changes.is_empty(), "{what}: changes {:?}", s.changes);
     assert_eq!(s.messages.missing_fields, 0, "{what}");
     assert_eq!(s.samples.rejected["nan"], 0, "{what}");
@@ -194,4 +190,109 @@ fn logs_opened_after_arming_are_armed_from_auto_armed() {
         assert!(s.samples.used > 2000, "{name}: {}", s.samples.used);
         no_alert(&s, name);
     }
+}
+
+/// The axes of the headline method's final ratio in a summary.
+fn ratio_axes(s: &Summary) -> Vec<String> {
+    s.estimates
+        .get(s.method.as_str())
+        .map(|e| e.ratio.keys().cloned().collect())
+        .unwrap_or_default()
+}
+
+/// GIVEN each real flight whose replay gives a ratio on some axis WHEN
+/// calibrated at an assumed 1.2 kg THEN the calibration is made on the
+/// axes it estimates (one is enough), saved, loaded and used: the
+/// calibrated replay estimates a mass on those axes and no ratio at its
+/// floor makes one.
+#[test]
+fn every_real_flight_with_a_ratio_calibrates_on_the_axes_it_estimates() {
+    let d = settings::defaults();
+    let cfg = settings::replay(&d);
+    let ccfg = settings::calibrate(&d, None);
+    let dcfg = settings::driver(&d);
+    let tmp = std::env::temp_dir().join(format!("massest-real-cal-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let mut calibrated = 0;
+    for name in expected()["logs"].as_object().unwrap().keys() {
+        let s = run(name, &cfg, None);
+        if ratio_axes(&s).is_empty() {
+            continue;
+        }
+        let bytes = std::fs::read(dir().join(name)).unwrap();
+        let cal = massest::calibrate_logs::calibrate(
+            vec![(name.clone(), 1.2, &bytes[..])],
+            &ccfg,
+            &dcfg,
+            0,
+        )
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(!cal.axes.is_empty(), "{name}");
+        let path = tmp.join(format!("{name}.json"));
+        cal.save(&path).unwrap();
+        let loaded = Calibration::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(loaded.axes.len(), cal.axes.len(), "{name}");
+        let c = run(name, &cfg, Some(&loaded));
+        no_alert(&c, &format!("{name}, calibrated on itself"));
+        let e = &c.estimates[c.method.as_str()];
+        for axis in e.ratio.keys() {
+            assert!(
+                loaded.axes.contains_key(axis),
+                "{name}: {axis} uncalibrated"
+            );
+        }
+        if let Some(m) = c.mass_kg {
+            assert!(m.is_finite() && m < 1e3, "{name}: mass {m} kg");
+        }
+        calibrated += 1;
+    }
+    std::fs::remove_dir_all(&tmp).ok();
+    assert!(calibrated >= 12, "{calibrated} flights calibrated");
+}
+
+/// The headline method's ratio and sd per axis in a summary.
+fn ratios(s: &Summary) -> BTreeMap<String, [f64; 2]> {
+    s.estimates
+        .get(s.method.as_str())
+        .map(|e| e.ratio.clone())
+        .unwrap_or_default()
+}
+
+/// GIVEN each real flight with a ratio WHEN its airborne part (the first
+/// segment's start to the last one's end) is replayed in two halves
+/// (`--to` and `--from` its midpoint) THEN on every axis both halves
+/// estimate, they agree within 3 combined sd: the sd holds on real data.
+#[test]
+fn the_two_halves_of_every_estimated_real_flight_agree_within_3_sd() {
+    use massest::replay::LogRange;
+    let cfg = settings::replay(&settings::defaults());
+    let mut pairs = 0;
+    for name in expected()["logs"].as_object().unwrap().keys() {
+        let s = run(name, &cfg, None);
+        let (Some(first), Some(last)) = (s.segments.first(), s.segments.last()) else {
+            continue;
+        };
+        if ratios(&s).is_empty() {
+            continue;
+        }
+        let mid = 0.5 * (first.t_start_s + last.t_end_s);
+        let half = |from_s: f64, to_s: Option<f64>| {
+            let mut c = cfg.clone();
+            c.reader.range = Some(LogRange { from_s, to_s });
+            ratios(&run(name, &c, None))
+        };
+        let (a, b) = (half(0.0, Some(mid)), half(mid, None));
+        for (axis, [ra, sa]) in &a {
+            let Some([rb, sb]) = b.get(axis) else {
+                continue;
+            };
+            let z = (ra - rb) / (sa * sa + sb * sb).sqrt();
+            assert!(
+                z.abs() <= 3.0,
+                "{name} {axis}: {ra:.3} +- {sa:.3} against {rb:.3} +- {sb:.3}: {z:+.2} sd"
+            );
+            pairs += 1;
+        }
+    }
+    assert!(pairs >= 10, "{pairs} pairs of halves compared");
 }

@@ -249,6 +249,12 @@ fn describe(s: &Summary, truth: Option<Truth>) -> String {
         for (axis, [a, sd]) in &e.ratio {
             out += &format!("  {axis} a = {a:.4} +- {sd:.4} 1/s\n");
         }
+        for (axis, why) in &e.no_ratio {
+            out += &format!("  {axis}: no ratio: {why}\n");
+        }
+    }
+    for n in &s.notes {
+        out += &format!("  note: {n}\n");
     }
     for a in &s.alerts {
         out += &format!("  {:>7.1} s {:?} {}\n", a.t_s, a.severity, a.text);

@@ -22,6 +22,11 @@ pub struct Estimate {
     pub mass_ekf_kg: Option<f64>,
     /// Ratio per axis, 1/s.
     pub ratio: Vec<Option<f64>>,
+    /// What a pilot should know about the estimate (information, never an
+    /// alert): "too little manoeuvring" while the mass is too uncertain for
+    /// a land-now decision.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<&'static str>,
 }
 
 /// Frame counters, as in a replay summary.
@@ -79,6 +84,10 @@ pub struct Status {
     pub recent_alerts: Vec<Alert>,
 }
 
+/// The note of an estimate too uncertain for a land-now decision.
+pub const TOO_LITTLE_MANOEUVRING: &str =
+    "too little manoeuvring: the mass is too uncertain for a land-now decision";
+
 /// How many alerts the status file keeps.
 pub const RECENT_ALERTS: usize = 32;
 
@@ -109,6 +118,7 @@ impl Status {
             change_kg: o.change_kg,
             mass_ekf_kg: o.mass_ekf.map(|m| m.mass),
             ratio: o.ratio.iter().map(|r| r.map(|r| r.mean)).collect(),
+            note: o.too_little_manoeuvring.then_some(TOO_LITTLE_MANOEUVRING),
         });
         if out.is_some() {
             self.calibrated = out.is_some_and(|o| o.mass.is_some()) || self.calibrated;

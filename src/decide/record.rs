@@ -78,6 +78,10 @@ pub struct Output {
     pub change: Option<Change>,
     /// Alerts raised now.
     pub alerts: Vec<Alert>,
+    /// The mass is too uncertain for a land-now decision (the detector's
+    /// [`crate::detect::Detector::too_little_manoeuvring`]): information
+    /// about the estimate, not an alert.
+    pub too_little_manoeuvring: bool,
 }
 
 /// A segment IV ratio as published: its value with the square of its
