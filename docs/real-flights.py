@@ -1,0 +1,182 @@
+#!/usr/bin/env python3
+"""Regenerates the tables of docs/real-flights.md from the sixteen real
+flights of ../shared/data/real-flight-logs, with the massest binary:
+
+    cargo build --release && python3 docs/real-flights.py
+
+Per log and axis: the modes (the data's README), the seconds used, the
+reference, the ratio (ivb) +- sd, its relative sd, the two halves of the
+airborne part (`replay --to` and `--from` its midpoint) and their
+difference in combined sd, or why the log gives nothing. Then, per vehicle
+that flew several flights, a calibration on one of them at an assumed mass
+and what the others give with it. Everything between the markers
+`<!-- generated -->` and `<!-- end generated -->` is replaced; the rest of
+the file is left as written.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+AXES = ("roll", "pitch")
+# the vehicles that flew several flights, and the mass each is assumed to
+# have for the calibration (Quiver: its design mass; the others have none
+# in their logs or sources)
+GROUPS = [
+    ("Quiver PT1 (ArduCopter 4.5, 25 Hz)", "quiver-pt1_", 18.0),
+    ("Erle PXF (ArduCopter 3.3, 50 Hz)", "erle-pxf_", 1.2),
+    ("FSYR coaxial octo (PX4 1.14, 200 Hz)", "fsyr-x8_", 2.0),
+]
+
+
+def run(cmd):
+    return subprocess.run(cmd, capture_output=True, text=True)
+
+
+def replay(massest, path, tmp, extra=(), calibration=None):
+    out = os.path.join(tmp, "s.json")
+    cmd = [massest, "replay", path, "--summary-json", out, *extra]
+    if calibration:
+        cmd += ["--calibration", calibration]
+    r = run(cmd)
+    if not os.path.exists(out):
+        sys.exit(f"{' '.join(cmd)}: {r.stderr}")
+    with open(out) as f:
+        s = json.load(f)
+    os.remove(out)
+    return s
+
+
+def headline(s):
+    return (s.get("estimates") or {}).get(s["method"], {})
+
+
+def modes(data):
+    """The modes column of the data's README, per file."""
+    out = {}
+    with open(os.path.join(data, "README.md")) as f:
+        for line in f:
+            cells = [c.strip() for c in line.split("|")]
+            if len(cells) > 11 and cells[1].startswith("`"):
+                out[cells[1].strip("`")] = cells[10]
+    return out
+
+
+def reference(s):
+    fmt = s["format"]
+    return {"dataflash": "sticks, RCIN", "ulog": "sticks, input_rc"}.get(fmt, "sticks, RC_CHANNELS")
+
+
+def fmt_ratio(r):
+    return f"{r[0]:.3f} +- {r[1]:.3f}" if r else "-"
+
+
+def halves(massest, path, s, tmp):
+    """Ratios of the first and second half of the airborne part."""
+    seg = s["segments"]
+    mid = 0.5 * (seg[0]["t_start_s"] + seg[-1]["t_end_s"])
+    a = headline(replay(massest, path, tmp, ["--to", f"{mid:.3f}"])).get("ratio", {})
+    b = headline(replay(massest, path, tmp, ["--from", f"{mid:.3f}"])).get("ratio", {})
+    return mid, a, b
+
+
+def flights_table(massest, data, tmp):
+    rows = [
+        "| file | modes | axis | s used | reference | ratio a (ivb, 1/s) +- sd | rel. sd | first half | second half | halves differ by | why nothing / note |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    mode = modes(data)
+    summaries = {}
+    for name in sorted(os.listdir(data)):
+        if name == "README.md":
+            continue
+        path = os.path.join(data, name)
+        s = replay(massest, path, tmp)
+        summaries[name] = s
+        e = headline(s)
+        ratio = e.get("ratio", {})
+        used = s["samples"]["used"]
+        secs = f"{used / s['imu_rate_hz']:.0f}" if s.get("imu_rate_hz") and used else "0"
+        if not ratio:
+            why = f"`{s['status']}`: {s['note']}"
+            for axis, r in sorted(e.get("no_ratio", {}).items()):
+                why += f"; {axis}: {r}"
+            rows.append(f"| `{name}` | {mode.get(name, '?')} | - | {secs} | {reference(s)} | - | - | - | - | - | {why} |")
+            continue
+        mid, a, b = halves(massest, path, s, tmp)
+        for axis in AXES:
+            r = ratio.get(axis)
+            note = e.get("no_ratio", {}).get(axis, "")
+            if r is None:
+                rows.append(f"| `{name}` | {mode.get(name, '?')} | {axis} | {secs} | {reference(s)} | - | - | {fmt_ratio(a.get(axis))} | {fmt_ratio(b.get(axis))} | - | {note} |")
+                continue
+            diff = "-"
+            if axis in a and axis in b:
+                z = (a[axis][0] - b[axis][0]) / (a[axis][1] ** 2 + b[axis][1] ** 2) ** 0.5
+                diff = f"{z:+.2f} sd"
+            rows.append(
+                f"| `{name}` | {mode.get(name, '?')} | {axis} | {secs} | {reference(s)} | {fmt_ratio(r)} | {100 * r[1] / r[0]:.0f} % | {fmt_ratio(a.get(axis))} | {fmt_ratio(b.get(axis))} | {diff} | split at {mid:.1f} s |"
+            )
+    return rows, summaries
+
+
+def best_rel_sd(s):
+    r = headline(s).get("ratio", {})
+    return min((v[1] / v[0] for v in r.values()), default=float("inf"))
+
+
+def calibration_table(massest, data, summaries, tmp):
+    rows = [
+        "| vehicle | calibrated on (assumed mass) | its lambda per axis (N s/m) | flight | mass kg +- sd (ivb) | rel. sd | notes |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for title, prefix, mass in GROUPS:
+        names = sorted(n for n in summaries if n.startswith(prefix))
+        ref = min(names, key=lambda n: best_rel_sd(summaries[n]))
+        cal = os.path.join(tmp, "cal.json")
+        r = run([massest, "calibrate", "--flight", f"{os.path.join(data, ref)}:{mass}", "--out", cal])
+        if r.returncode != 0:
+            rows.append(f"| {title} | `{ref}` ({mass} kg) | calibration failed: {r.stderr.strip()} | | | | |")
+            continue
+        with open(cal) as f:
+            c = json.load(f)
+        lam = ", ".join(f"{k} {v['lambda_ns_m']:.3f} +- {v['lambda_sd']:.3f}" for k, v in sorted(c["axes"].items()))
+        for n in names:
+            s = replay(massest, os.path.join(data, n), tmp, calibration=cal)
+            m, sd = s.get("mass_kg"), s.get("mass_sd_kg")
+            got = f"{m:.2f} +- {sd:.2f}" if m is not None else "-"
+            rel = f"{100 * sd / m:.0f} %" if m else "-"
+            note = "; ".join(s.get("notes", [])) or (s["note"] if m is None else "")
+            if n == ref:
+                note = "the calibration flight itself. " + note
+            rows.append(f"| {title} | `{ref}` ({mass} kg) | {lam} | `{n}` | {got} | {rel} | {note} |")
+        os.remove(cal)
+    return rows
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--massest", default=os.path.join(ROOT, "target", "release", "massest"))
+    p.add_argument("--data", default=os.path.join(ROOT, "..", "shared", "data", "real-flight-logs"))
+    p.add_argument("--doc", default=os.path.join(HERE, "real-flights.md"))
+    a = p.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        flights, summaries = flights_table(a.massest, a.data, tmp)
+        cals = calibration_table(a.massest, a.data, summaries, tmp)
+    text = "\n".join(
+        ["<!-- generated -->", "", "### Per log and axis", "", *flights, "", "### Calibrated on one flight of a vehicle", "", *cals, "", "<!-- end generated -->"]
+    )
+    with open(a.doc) as f:
+        doc = f.read()
+    start, end = doc.index("<!-- generated -->"), doc.index("<!-- end generated -->") + len("<!-- end generated -->")
+    with open(a.doc, "w") as f:
+        f.write(doc[:start] + text + doc[end:])
+
+
+if __name__ == "__main__":
+    main()
