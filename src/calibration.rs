@@ -241,4 +241,31 @@ mod tests {
         ));
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    /// GIVEN a calibration of the pitch alone (a flight whose roll gave
+    /// nothing) WHEN saved and loaded THEN it loads, with one law, on
+    /// axis 1; one with no axis is refused.
+    #[test]
+    fn a_calibration_of_one_axis_loads_and_says_which() {
+        let dir = std::env::temp_dir().join(format!("massest-cal1-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("calibration.json");
+        let mut pitch = sample();
+        let roll = pitch.axes.remove("roll").unwrap();
+        let law = roll.law;
+        pitch.axes.insert("pitch".into(), roll);
+        pitch.save(&path).unwrap();
+        let loaded = Calibration::load(&path).unwrap();
+        assert_eq!(loaded.axis_indices(), vec![1]);
+        assert_eq!(loaded.laws(), vec![law]);
+        assert_eq!(sample().axis_indices(), vec![0]);
+        let mut none = sample();
+        none.axes.clear();
+        none.save(&path).unwrap();
+        assert!(matches!(
+            Calibration::load(&path),
+            Err(CalibrationError::Format { .. })
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

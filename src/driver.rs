@@ -219,6 +219,7 @@ impl Driver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sample::AxisSample;
     use crate::settings;
     use crate::sim::{Scenario, simulate};
 
@@ -248,6 +249,47 @@ mod tests {
         let p = d.pipeline().unwrap();
         assert_eq!(p.sample_time(), 0.01);
         assert_eq!(p.segments().len(), 2, "{:?}", p.segments());
+    }
+
+    /// GIVEN a calibration of the pitch alone WHEN a flight whose roll is
+    /// still (all zeros) is fed THEN the pipeline runs on the flight's
+    /// pitch (named so) and its mass is the pitch's: the calibrated
+    /// flight's own mass within its sd (a pipeline on the roll would have
+    /// none).
+    #[test]
+    fn a_pitch_only_calibration_runs_the_pipeline_on_the_pitch() {
+        let mut s = Scenario::paper(0.455, 8).with_duration(40.0);
+        s.pitch = true;
+        let flight = simulate(&s).samples();
+        let cfg = crate::settings::defaults();
+        let mut cal = crate::calibrate::calibrate_samples(
+            "cal",
+            0.455,
+            flight.iter().copied(),
+            &crate::settings::calibrate(&cfg, None),
+            0,
+        )
+        .unwrap();
+        cal.axes.remove("roll");
+        let mut d = Driver::new(crate::settings::driver(&cfg), Some(&cal));
+        assert_eq!(d.axis_names(), vec!["pitch"]);
+        let mut last = None;
+        for x in &flight {
+            let mut x = *x;
+            x.axes[0] = AxisSample {
+                gyro: 0.0,
+                accel: 0.0,
+                reference: 0.0,
+            };
+            for ev in d.feed(Input::Sample(x)) {
+                if let Event::Output(o) = ev {
+                    last = Some(o);
+                }
+            }
+        }
+        let m = last.and_then(|o| o.mass).unwrap();
+        assert!((m.mass - 0.455).abs() < 3.0 * m.sd(), "{m:?}");
+        assert_eq!(d.pipeline().unwrap().laws().unwrap().len(), 1);
     }
 
     /// GIVEN a calibration flight announced WHEN it is cancelled THEN the
