@@ -92,10 +92,20 @@ pub struct Calibration {
 pub const AXES: [&str; 2] = ["roll", "pitch"];
 
 impl Calibration {
-    /// The laws in pipeline order (roll, then pitch), as many as calibrated.
+    /// The laws of the calibrated axes in pipeline order (roll, then
+    /// pitch); [`Calibration::axis_indices`] says which axes they are.
     pub fn laws(&self) -> Vec<DragLaw> {
         AXES.iter()
-            .map_while(|a| self.axes.get(*a).map(|c| c.law))
+            .filter_map(|a| self.axes.get(*a).map(|c| c.law))
+            .collect()
+    }
+
+    /// The calibrated axes as indices into [`AXES`] (0 roll, 1 pitch), in
+    /// the order of [`Calibration::laws`]: a flight that estimated only
+    /// its pitch calibrates only the pitch.
+    pub fn axis_indices(&self) -> Vec<usize> {
+        (0..AXES.len())
+            .filter(|&i| self.axes.contains_key(AXES[i]))
             .collect()
     }
 
@@ -120,8 +130,8 @@ impl Calibration {
                 cal.format, cal.version
             )));
         }
-        if !cal.axes.contains_key("roll") {
-            return Err(bad("no roll axis".into()));
+        if cal.axis_indices().is_empty() {
+            return Err(bad("no roll or pitch axis".into()));
         }
         for (name, a) in &cal.axes {
             let l = a.law;
@@ -228,6 +238,33 @@ mod tests {
         assert!(matches!(
             Calibration::load(&dir.join("missing.json")),
             Err(CalibrationError::Io { .. })
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// GIVEN a calibration of the pitch alone (a flight whose roll gave
+    /// nothing) WHEN saved and loaded THEN it loads, with one law, on
+    /// axis 1; one with no axis is refused.
+    #[test]
+    fn a_calibration_of_one_axis_loads_and_says_which() {
+        let dir = std::env::temp_dir().join(format!("massest-cal1-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("calibration.json");
+        let mut pitch = sample();
+        let roll = pitch.axes.remove("roll").unwrap();
+        let law = roll.law;
+        pitch.axes.insert("pitch".into(), roll);
+        pitch.save(&path).unwrap();
+        let loaded = Calibration::load(&path).unwrap();
+        assert_eq!(loaded.axis_indices(), vec![1]);
+        assert_eq!(loaded.laws(), vec![law]);
+        assert_eq!(sample().axis_indices(), vec![0]);
+        let mut none = sample();
+        none.axes.clear();
+        none.save(&path).unwrap();
+        assert!(matches!(
+            Calibration::load(&path),
+            Err(CalibrationError::Format { .. })
         ));
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -10,7 +10,7 @@
 //! Pure: no I/O, no clock of its own, no threads.
 
 use crate::calibrate::{CalibrateConfig, Capture, from_ratios};
-use crate::calibration::Calibration;
+use crate::calibration::{AXES, Calibration};
 use crate::detect::Severity;
 use crate::drag_law::DragLaw;
 use crate::pipeline::{Output, Pipeline, PipelineConfig};
@@ -46,6 +46,10 @@ pub struct DriverConfig {
 pub struct Driver {
     cfg: DriverConfig,
     laws: Option<Vec<DragLaw>>,
+    /// The flight's axes the pipeline runs on, as indices into
+    /// [`AXES`] (0 roll, 1 pitch): both uncalibrated, the calibrated ones
+    /// otherwise (one law each, in order).
+    axes: Vec<usize>,
     pipeline: Option<Pipeline>,
     setup_error: Option<String>,
     /// The flight being captured, and whether a disarm ends it.
@@ -59,6 +63,7 @@ impl Driver {
         Self {
             cfg,
             laws: calibration.map(|c| c.laws()),
+            axes: calibration.map_or_else(|| (0..AXES.len()).collect(), |c| c.axis_indices()),
             pipeline: None,
             setup_error: None,
             capture: None,
@@ -119,7 +124,13 @@ impl Driver {
     }
 
     fn axes(&self) -> usize {
-        self.laws.as_ref().map_or(2, |l| l.len())
+        self.axes.len()
+    }
+
+    /// The names of the pipeline's axes, in its order ("roll", "pitch";
+    /// "pitch" alone where only the pitch is calibrated).
+    pub fn axis_names(&self) -> Vec<&'static str> {
+        self.axes.iter().map(|&i| AXES[i]).collect()
     }
 
     fn sample(&mut self, s: &FlightSample) {
@@ -151,14 +162,19 @@ impl Driver {
                 }
             }
         }
-        let axes = self.axes();
+        // the flight's axes the pipeline runs on, in its order
+        let mut axes = s.axes;
+        for (slot, &i) in axes.iter_mut().zip(&self.axes) {
+            *slot = s.axes[i];
+        }
+        let n = self.axes();
         let Some(p) = self.pipeline.as_mut() else {
             return;
         };
         if s.new_segment && !off {
             p.break_segment();
         }
-        if let Some(out) = p.push(s.sensor_s, &s.axes[..axes]) {
+        if let Some(out) = p.push(s.sensor_s, &axes[..n]) {
             self.events.push(Event::Output(Box::new(out)));
         }
     }
@@ -178,14 +194,19 @@ impl Driver {
             .and_then(|r| from_ratios(vec![r], &self.cfg.calibrate, unix_s));
         match made {
             Ok(cal) => {
-                let roll = &cal.axes["roll"];
+                // the roll's lambda, or the pitch's where only it is calibrated
+                let lambda = cal
+                    .axis_indices()
+                    .first()
+                    .and_then(|&i| cal.axes.get(AXES[i]))
+                    .map_or(f64::NAN, |a| a.lambda_ns_m);
                 let text = format!(
-                    "Calibrated: lambda {:.3} N s/m at {:.3} kg",
-                    roll.lambda_ns_m,
+                    "Calibrated: lambda {lambda:.3} N s/m at {:.3} kg",
                     c.mass_kg()
                 );
                 self.say(Severity::Info, text);
                 self.laws = Some(cal.laws());
+                self.axes = cal.axis_indices();
                 // the next flight starts a pipeline on the new laws
                 self.pipeline = None;
                 self.events.push(Event::Calibrated(Box::new(cal)));
@@ -198,6 +219,7 @@ impl Driver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sample::AxisSample;
     use crate::settings;
     use crate::sim::{Scenario, simulate};
 
@@ -227,6 +249,47 @@ mod tests {
         let p = d.pipeline().unwrap();
         assert_eq!(p.sample_time(), 0.01);
         assert_eq!(p.segments().len(), 2, "{:?}", p.segments());
+    }
+
+    /// GIVEN a calibration of the pitch alone WHEN a flight whose roll is
+    /// still (all zeros) is fed THEN the pipeline runs on the flight's
+    /// pitch (named so) and its mass is the pitch's: the calibrated
+    /// flight's own mass within its sd (a pipeline on the roll would have
+    /// none).
+    #[test]
+    fn a_pitch_only_calibration_runs_the_pipeline_on_the_pitch() {
+        let mut s = Scenario::paper(0.455, 8).with_duration(40.0);
+        s.pitch = true;
+        let flight = simulate(&s).samples();
+        let cfg = crate::settings::defaults();
+        let mut cal = crate::calibrate::calibrate_samples(
+            "cal",
+            0.455,
+            flight.iter().copied(),
+            &crate::settings::calibrate(&cfg, None),
+            0,
+        )
+        .unwrap();
+        cal.axes.remove("roll");
+        let mut d = Driver::new(crate::settings::driver(&cfg), Some(&cal));
+        assert_eq!(d.axis_names(), vec!["pitch"]);
+        let mut last = None;
+        for x in &flight {
+            let mut x = *x;
+            x.axes[0] = AxisSample {
+                gyro: 0.0,
+                accel: 0.0,
+                reference: 0.0,
+            };
+            for ev in d.feed(Input::Sample(x)) {
+                if let Event::Output(o) = ev {
+                    last = Some(o);
+                }
+            }
+        }
+        let m = last.and_then(|o| o.mass).unwrap();
+        assert!((m.mass - 0.455).abs() < 3.0 * m.sd(), "{m:?}");
+        assert_eq!(d.pipeline().unwrap().laws().unwrap().len(), 1);
     }
 
     /// GIVEN a calibration flight announced WHEN it is cancelled THEN the
