@@ -5,7 +5,11 @@ use anyhow::Context;
 use massest::logs::simulated::write_flight;
 use massest::logs::simulated::{write_dataflash, write_ulog};
 use massest::mavlink::flight_log::LogOptions;
-use massest::sim::{Mismatch, PayloadStep, Scenario, simulate};
+use massest::sim::motors::Frame;
+use massest::sim::{
+    Mismatch, PayloadStep, Scenario, ThrustLoss, VerticalScenario, VerticalTruth,
+    simulate_with_truth,
+};
 use massest::units::MAX_MASS_KG;
 use serde_json::json;
 use std::io::BufWriter;
@@ -61,6 +65,25 @@ pub struct Args {
     /// ArduPilot (dataflash) would write of the same flight.
     #[arg(long, value_enum, default_value_t = OutFormat::Tlog)]
     pub format: OutFormat,
+    /// Leave out the vertical (thrust) channel: motors, battery, body-z
+    /// specific force (the lateral axes are the same either way).
+    #[arg(long)]
+    pub no_thrust: bool,
+    /// Motors on the frame: 4, 6 or 8.
+    #[arg(long, default_value_t = 4)]
+    pub motors: usize,
+    /// Climbs and descents of a few metres every 25 to 45 s (long flights).
+    #[arg(long)]
+    pub climbs: bool,
+    /// Time a motor loses part of its thrust (a damaged propeller), s into the flight.
+    #[arg(long)]
+    pub thrust_loss_at: Option<f64>,
+    /// Share of that motor's thrust lost, 0 to 1.
+    #[arg(long, default_value_t = 0.4)]
+    pub thrust_loss_frac: f64,
+    /// The motor that loses it, 1 to the motor count.
+    #[arg(long, default_value_t = 1)]
+    pub thrust_loss_motor: usize,
 }
 
 /// `--format` of simulate.
@@ -141,7 +164,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if a.mismatch {
         s.mismatch = Mismatch::test_vehicle();
     }
-    let flight = simulate(&s);
+    s.vertical = vertical_scenario(&a, s.nominal_mass, s.mass.max(s.mass_at(a.duration)))?;
+    let (flight, vertical_truth) = simulate_with_truth(&s);
     let opts = LogOptions {
         ground_s: a.ground_s,
         version,
@@ -179,6 +203,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "format": format!("{:?}", a.format).to_lowercase(),
         "mavlink": (a.format == OutFormat::Tlog).then_some(a.mavlink),
         "mismatch": a.mismatch.then_some(s.mismatch),
+        "vertical": s.vertical.zip(vertical_truth.as_ref()).map(|(v, t)| vertical_json(&v, t, takeoff_s)),
     });
     std::fs::write(&sidecar, serde_json::to_string_pretty(&truth)? + "\n")
         .with_context(|| format!("writing {}", sidecar.display()))?;
@@ -197,4 +222,85 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         sidecar.display()
     );
     Ok(())
+}
+
+/// The vertical channel the flags ask for, checked; None with `--no-thrust`.
+fn vertical_scenario(
+    a: &Args,
+    nominal_mass: f64,
+    heaviest_kg: f64,
+) -> anyhow::Result<Option<VerticalScenario>> {
+    if a.no_thrust {
+        if a.thrust_loss_at.is_some() || a.climbs {
+            return Err(usage(
+                "--thrust-loss-at and --climbs need the thrust channel (no --no-thrust)".into(),
+            ));
+        }
+        return Ok(None);
+    }
+    let Some(frame) = Frame::with_motors(a.motors) else {
+        return Err(usage(format!("--motors {}: 4, 6 or 8", a.motors)));
+    };
+    let mut v = VerticalScenario::quad(nominal_mass);
+    v.frame = frame;
+    v.profile.climbs = a.climbs;
+    if heaviest_kg > v.max_mass_kg() {
+        return Err(usage(format!(
+            "the simulated vehicle lifts at most {:.3} kg with the thrust channel on: \
+             lighter --mass/--payload-kg, or --no-thrust",
+            v.max_mass_kg()
+        )));
+    }
+    if let Some(at_s) = a.thrust_loss_at {
+        if !(0.0..a.duration).contains(&at_s) {
+            return Err(usage(format!(
+                "--thrust-loss-at {at_s}: must fall in the flight"
+            )));
+        }
+        if !(a.thrust_loss_frac > 0.0 && a.thrust_loss_frac < 1.0) {
+            return Err(usage(format!(
+                "--thrust-loss-frac {}: must be in (0, 1)",
+                a.thrust_loss_frac
+            )));
+        }
+        if !(1..=a.motors).contains(&a.thrust_loss_motor) {
+            return Err(usage(format!(
+                "--thrust-loss-motor {}: must be 1 to {}",
+                a.thrust_loss_motor, a.motors
+            )));
+        }
+        v.thrust_loss = Some(ThrustLoss {
+            at_s,
+            motor: a.thrust_loss_motor - 1,
+            fraction: a.thrust_loss_frac,
+        });
+    }
+    Ok(Some(v))
+}
+
+/// The vertical channel's truth for the sidecar.
+fn vertical_json(v: &VerticalScenario, t: &VerticalTruth, takeoff_s: f64) -> serde_json::Value {
+    let first = |x: &[f64]| x.first().copied();
+    let last = |x: &[f64]| x.last().copied();
+    json!({
+        "motors": v.frame.motor_count(),
+        "reported_curve": v.curve,
+        "true_curve": t.true_curve,
+        "max_thrust_n": v.max_thrust_n,
+        "motor_max_n": t.motor_max_n,
+        "hover_start": t.hover_start,
+        "hover_end": t.hover_end,
+        "hover_estimate_end": last(&t.hover_estimate),
+        "voltage_start_v": first(&t.voltage_v),
+        "voltage_end_v": last(&t.voltage_v),
+        "climbs": v.profile.climbs,
+        "hold_m": v.profile.hold_m,
+        "thrust_loss": v.thrust_loss.map(|l| json!({
+            "at_s": l.at_s,
+            "at_log_s": takeoff_s + l.at_s,
+            "motor": l.motor + 1,
+            "fraction": l.fraction,
+        })),
+        "scenario": v,
+    })
 }

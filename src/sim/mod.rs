@@ -17,9 +17,18 @@
 //! `lambda = lambda1 (m / m_nominal)^gamma`, and [`Mismatch`]: physics the
 //! estimator's model leaves out, to test its claims where the model is
 //! not exact.
+//!
+//! The vertical (thrust) channel ([`vertical`]: altitude hold, motors,
+//! battery) is simulated only when [`Scenario::vertical`] asks for it,
+//! after the lateral axes and from its own random streams: the lateral
+//! series of a flight are the same with it or without it.
 
+pub mod altitude;
+pub mod battery;
+pub mod motors;
 pub mod noise;
 pub mod reference;
+pub mod vertical;
 
 use crate::model::G;
 use crate::sample::AxisSeries;
@@ -27,6 +36,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 pub use reference::ReferenceShape;
+pub use vertical::{ThrustLoss, VerticalMismatch, VerticalScenario, VerticalTruth};
 
 /// A payload picked up (positive) or dropped (negative) during a flight.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -51,6 +61,8 @@ pub struct PayloadStep {
 /// flapping drag ~ rotor speed ~ sqrt(thrust): `k = 0.5`), the second term
 /// is quadratic body drag, `w` a first-order gust process and `z''` a
 /// first-order vertical acceleration process (altitude not held).
+/// `vertical` breaks the thrust channel's model (module [`vertical`]); it
+/// leaves the lateral axes alone.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Mismatch {
     /// Exponent `k` of rotor drag on thrust within a flight.
@@ -65,6 +77,9 @@ pub struct Mismatch {
     pub climb_sd: f64,
     /// Its correlation time, s.
     pub climb_tau_s: f64,
+    /// The vertical channel's model broken.
+    #[serde(default)]
+    pub vertical: VerticalMismatch,
 }
 
 impl Mismatch {
@@ -72,7 +87,8 @@ impl Mismatch {
     /// sqrt(thrust), body drag of 0.05 N s^2/m^2 (a quarter of the rotor
     /// drag at 1.8 m/s), 0.1 m/s gusts over 2 s, 0.5 m/s^2 of climb and
     /// sink over 3 s. (With 0.3 m/s gusts the ratio's sd on a 90 s flight
-    /// is 30 %: the estimate says so, but it is of no use.)
+    /// is 30 %: the estimate says so, but it is of no use.) The vertical
+    /// channel's: [`VerticalMismatch::test_vehicle`].
     pub fn test_vehicle() -> Self {
         Self {
             thrust_drag_exponent: 0.5,
@@ -81,12 +97,21 @@ impl Mismatch {
             gust_tau_s: 2.0,
             climb_sd: 0.5,
             climb_tau_s: 3.0,
+            vertical: VerticalMismatch::test_vehicle(),
         }
     }
 
     /// True when any effect is on.
     pub fn any(&self) -> bool {
         *self != Self::default()
+    }
+
+    /// True when any effect on the lateral axes is on.
+    pub fn any_lateral(&self) -> bool {
+        Self {
+            vertical: VerticalMismatch::default(),
+            ..*self
+        } != Self::default()
     }
 }
 
@@ -127,6 +152,8 @@ pub struct Scenario {
     pub noise_burn_in: usize,
     /// Seed.
     pub seed: u64,
+    /// The vertical (thrust) channel, simulated when set.
+    pub vertical: Option<VerticalScenario>,
 }
 
 impl Scenario {
@@ -150,6 +177,7 @@ impl Scenario {
             mismatch: Mismatch::default(),
             noise_burn_in: 2000,
             seed,
+            vertical: None,
         }
     }
 
@@ -247,6 +275,13 @@ const NOMINAL_RATIO: f64 = 0.36 / 0.455;
 
 /// Runs the scenario.
 pub fn simulate(s: &Scenario) -> Flight {
+    simulate_with_truth(s).0
+}
+
+/// Runs the scenario; also the vertical channel's truth, when simulated.
+/// The lateral axes first, then the vertical channel under their true
+/// attitude and mass, from its own random streams.
+pub fn simulate_with_truth(s: &Scenario) -> (Flight, Option<VerticalTruth>) {
     let true_mass: Vec<f64> = (0..s.n).map(|k| s.mass_at(k as f64 * s.ts)).collect();
     let true_ratio: Vec<f64> = true_mass.iter().map(|m| s.ratio_for(*m)).collect();
     let climb = climb_acceleration(s);
@@ -258,7 +293,7 @@ pub fn simulate(s: &Scenario) -> Flight {
         Some((p, a)) => (Some(p), Some(a)),
         None => (None, None),
     };
-    Flight {
+    let mut flight = Flight {
         ts: s.ts,
         roll,
         pitch,
@@ -267,7 +302,13 @@ pub fn simulate(s: &Scenario) -> Flight {
         roll_angle,
         pitch_angle,
         vertical: None,
-    }
+    };
+    let truth = s.vertical.as_ref().map(|v| {
+        let (series, truth) = vertical::simulate_vertical(s, v, &flight);
+        flight.vertical = Some(series);
+        truth
+    });
+    (flight, truth)
 }
 
 /// A first-order Gauss-Markov process per sample (zero when `sd` is 0).
@@ -337,7 +378,7 @@ fn simulate_axis(
     // specific force of the drag, m/s^2 (the paper's a v without mismatch)
     let drag = |k: usize, v: f64, phi: f64| -> f64 {
         let a = ratio[k];
-        if !mm.any() {
+        if !mm.any_lateral() {
             return a * v;
         }
         let thrust = (1.0 + climb[k] / G) / phi.cos().max(0.1);
