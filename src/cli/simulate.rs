@@ -241,7 +241,7 @@ fn vertical_scenario(
     let Some(frame) = Frame::with_motors(a.motors) else {
         return Err(usage(format!("--motors {}: 4, 6 or 8", a.motors)));
     };
-    let mut v = VerticalScenario::quad(nominal_mass);
+    let mut v = VerticalScenario::quad(nominal_mass).with_battery_for(a.duration);
     v.frame = frame;
     v.profile.climbs = a.climbs;
     if heaviest_kg > v.max_mass_kg() {

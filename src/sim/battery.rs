@@ -11,7 +11,8 @@
 //!  =>  V^2 - (V_oc - R I_0) V + R P = 0  the larger root
 //! ```
 //!
-//! `q0` is the charge already drawn before take-off. At the paper quad's
+//! `q0` is the charge already drawn before take-off; `(q0 + q) / Q` is
+//! held at 1 past the pack's capacity. At the paper quad's
 //! hover (about 60 W) the default 4S 1.3 Ah pack sags about 1.5 V over ten
 //! minutes: most of it the open-circuit voltage, a little the current
 //! rising as the voltage falls.
@@ -50,10 +51,11 @@ impl Battery {
         drawn_at_start: 0.0,
     };
 
-    /// Open-circuit voltage after `drawn_ah` drawn in flight, V.
+    /// Open-circuit voltage after `drawn_ah` drawn in flight, V (an
+    /// emptied pack holds its empty voltage: the model ends there).
     pub fn open_circuit_v(&self, drawn_ah: f64) -> f64 {
         let used = if self.capacity_ah > 0.0 {
-            self.drawn_at_start + drawn_ah / self.capacity_ah
+            (self.drawn_at_start + drawn_ah / self.capacity_ah).clamp(0.0, 1.0)
         } else {
             0.0
         };
@@ -100,6 +102,14 @@ mod tests {
         assert!((t.volts - (v_oc - b.resistance_ohm * t.amps)).abs() < 1e-9);
         assert!((t.amps - (60.0 / t.volts + b.idle_current_a)).abs() < 1e-12);
         assert!((v_oc - 4.0 * (4.15 - 0.7 * 0.2 / 1.3)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_emptied_pack_holds_its_empty_voltage() {
+        let b = Battery::FOUR_CELL;
+        let empty = 4.0 * (4.15 - 0.7);
+        assert!((b.open_circuit_v(1.3) - empty).abs() < 1e-12);
+        assert!((b.open_circuit_v(5.0) - empty).abs() < 1e-12);
     }
 
     #[test]

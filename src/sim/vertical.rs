@@ -179,6 +179,16 @@ impl VerticalScenario {
         }
     }
 
+    /// The same vehicle on a pack sized for a flight of `duration_s`: the
+    /// 1.3 Ah pack up to 12 minutes (about 1.5 V of sag in 10), a larger
+    /// one in proportion beyond, so that a long flight ends at about the
+    /// same charge rather than on an empty pack.
+    pub fn with_battery_for(mut self, duration_s: f64) -> Self {
+        let base = Battery::FOUR_CELL.capacity_ah;
+        self.battery.capacity_ah = base * (duration_s / BATTERY_FLIGHT_S).max(1.0);
+        self
+    }
+
     /// The heaviest mass it lifts with the margin to hold attitude and
     /// altitude (60 % of its full thrust), kg.
     pub fn max_mass_kg(&self) -> f64 {
@@ -221,6 +231,8 @@ pub struct HoverPoint {
 /// Correlation times of the altitude and climb rate estimates' errors, s.
 const ALTITUDE_ERROR_TAU_S: f64 = 3.0;
 const CLIMB_RATE_ERROR_TAU_S: f64 = 0.5;
+/// The longest flight of the 1.3 Ah pack, s.
+const BATTERY_FLIGHT_S: f64 = 720.0;
 /// Standard air density, kg/m^3.
 const AIR_DENSITY: f64 = 1.225;
 /// Random streams of the vertical channel (the lateral axes use 0 to 11).
