@@ -29,6 +29,7 @@ pub mod motors;
 pub mod noise;
 pub mod reference;
 pub mod vertical;
+pub mod vertical_scenario;
 
 use crate::model::G;
 use crate::sample::AxisSeries;
@@ -36,7 +37,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 pub use reference::ReferenceShape;
-pub use vertical::{ThrustLoss, VerticalMismatch, VerticalScenario, VerticalTruth};
+pub use vertical::{HoverPoint, VerticalTruth};
+pub use vertical_scenario::{ThrustLoss, VerticalMismatch, VerticalScenario};
 
 /// A payload picked up (positive) or dropped (negative) during a flight.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
