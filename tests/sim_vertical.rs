@@ -366,6 +366,7 @@ fn simulate_states_the_vertical_truth_and_checks_its_flags() {
         &["--thrust-loss-at", "5", "--thrust-loss-frac", "1.5"],
         &["--thrust-loss-at", "5", "--thrust-loss-motor", "5"],
         &["--motors", "5"],
+        &["--thrust-loss-frac", "0.3"],
         &["--payload-at", "5", "--payload-kg", "0.5"],
     ] {
         let r = massest(&[&common[..], bad].concat());

@@ -55,7 +55,10 @@ pub struct Args {
     #[arg(long, default_value_t = 5.0)]
     pub ground_s: f64,
     /// Physics the estimator's model leaves out (docs/results.md): rotor
-    /// drag growing with thrust, body drag, wind gusts, climb and sink.
+    /// drag growing with thrust, body drag, wind gusts, climb and sink; on
+    /// the thrust channel an expo and a voltage law other than the
+    /// reported ones, motor-to-motor spread, thinner air, less thrust on
+    /// climbs, vibration.
     #[arg(long)]
     pub mismatch: bool,
     /// MAVLink version of the frames (tlog only).
@@ -79,10 +82,10 @@ pub struct Args {
     #[arg(long)]
     pub thrust_loss_at: Option<f64>,
     /// Share of that motor's thrust lost, 0 to 1.
-    #[arg(long, default_value_t = 0.4)]
+    #[arg(long, default_value_t = 0.4, requires = "thrust_loss_at")]
     pub thrust_loss_frac: f64,
     /// The motor that loses it, 1 to the motor count.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, requires = "thrust_loss_at")]
     pub thrust_loss_motor: usize,
 }
 
