@@ -19,6 +19,7 @@ pub mod regression;
 pub mod robust_iv;
 pub mod segment_solve;
 pub mod segments;
+pub mod thrust;
 
 pub use ratio::RatioEstimate;
 

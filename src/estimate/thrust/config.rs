@@ -1,0 +1,139 @@
+//! The thrust channel's settings, with their units, defaults and ranges,
+//! checked once in [`ThrustConfig::validate`].
+
+use crate::error::{EstimateError, Result};
+use crate::thrust_curve::ThrustCurve;
+use serde::{Deserialize, Serialize};
+
+/// Settings of the thrust channel (module docs of [`super`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ThrustConfig {
+    /// The curve the vehicle states (or the calibration's), the starting
+    /// point the estimator corrects.
+    pub curve: ThrustCurve,
+    /// Block length, s, 0.1 to 5.
+    pub block_s: f64,
+    /// Samples left out after a segment start (ground effect, take-off), s, 0 to 60.
+    pub holdoff_s: f64,
+    /// Roll or pitch rate above which a sample is an aggressive manoeuvre, rad/s, > 0.
+    pub max_body_rate: f64,
+    /// `|f_z - g|` above which a sample is an aggressive manoeuvre, m/s^2, > 0.
+    pub max_accel_dev: f64,
+    /// A motor whose actuator (after the spin range) is within this of 0
+    /// or 1 is saturated, 0 to 0.2.
+    pub saturation_margin: f64,
+    /// A block counts with at least this share of its samples accepted, 0 to 1.
+    pub min_block_share: f64,
+    /// Candidate change times: within this many blocks of the end, >= `min_after`.
+    pub window_blocks: usize,
+    /// Blocks after a candidate change time before it is tested, >= 1.
+    pub min_after: usize,
+    /// Reference blocks before a candidate, at least, >= 2.
+    pub min_before: usize,
+    /// Reference blocks before a candidate, at most, >= `min_before`.
+    pub ref_blocks: usize,
+    /// False alarms per flight hour of each change test, > 0.
+    pub false_alarms_per_hour: f64,
+    /// Floor of the blocks' residual sd of `y`, > 0.
+    pub sd_floor: f64,
+    /// Prior sd of the curve's slope `beta` about 1, > 0.
+    pub beta_prior_sd: f64,
+    /// Prior sd of the voltage exponent about the curve's, > 0.
+    pub exponent_prior_sd: f64,
+}
+
+impl Default for ThrustConfig {
+    fn default() -> Self {
+        Self {
+            curve: ThrustCurve::ARDUPILOT_DEFAULT,
+            block_s: 0.5,
+            holdoff_s: 3.0,
+            max_body_rate: 1.5,
+            max_accel_dev: 4.0,
+            saturation_margin: 0.02,
+            min_block_share: 0.5,
+            window_blocks: 8,
+            min_after: 2,
+            min_before: 10,
+            ref_blocks: 40,
+            false_alarms_per_hour: 0.01,
+            sd_floor: 0.004,
+            beta_prior_sd: 0.2,
+            exponent_prior_sd: 0.5,
+        }
+    }
+}
+
+impl ThrustConfig {
+    /// The settings with the curve `curve`.
+    pub fn with_curve(curve: ThrustCurve) -> Self {
+        Self {
+            curve,
+            ..Self::default()
+        }
+    }
+
+    /// Refuses a setting outside its range, naming it.
+    pub fn validate(&self) -> Result<()> {
+        let checks: [(&str, bool); 12] = [
+            ("block_s", (0.1..=5.0).contains(&self.block_s)),
+            ("holdoff_s", (0.0..=60.0).contains(&self.holdoff_s)),
+            ("max_body_rate", self.max_body_rate > 0.0),
+            ("max_accel_dev", self.max_accel_dev > 0.0),
+            (
+                "saturation_margin",
+                (0.0..=0.2).contains(&self.saturation_margin),
+            ),
+            (
+                "min_block_share",
+                (0.0..=1.0).contains(&self.min_block_share),
+            ),
+            (
+                "window_blocks",
+                self.min_after >= 1 && self.window_blocks >= self.min_after,
+            ),
+            (
+                "ref_blocks",
+                self.min_before >= 2 && self.ref_blocks >= self.min_before,
+            ),
+            ("false_alarms_per_hour", self.false_alarms_per_hour > 0.0),
+            ("sd_floor", self.sd_floor > 0.0),
+            ("beta_prior_sd", self.beta_prior_sd > 0.0),
+            ("exponent_prior_sd", self.exponent_prior_sd > 0.0),
+        ];
+        let curve_ok = self.curve.spin_max > self.curve.spin_min
+            && (0.0..=1.0).contains(&self.curve.expo)
+            && self.curve.voltage_ref_v > 0.0
+            && self.curve.voltage_exponent.is_finite();
+        match checks.iter().find(|(_, ok)| !ok) {
+            Some((name, _)) => Err(EstimateError::InvalidArgument(format!(
+                "thrust channel setting {name} out of range"
+            ))),
+            None if !curve_ok => Err(EstimateError::InvalidArgument(
+                "thrust curve out of range".into(),
+            )),
+            None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_are_valid_and_a_bad_setting_is_named() {
+        assert!(ThrustConfig::default().validate().is_ok());
+        let bad = ThrustConfig {
+            min_after: 9,
+            ..ThrustConfig::default()
+        };
+        let e = bad.validate().unwrap_err().to_string();
+        assert!(e.contains("window_blocks"), "{e}");
+        let nan = ThrustConfig {
+            block_s: f64::NAN,
+            ..ThrustConfig::default()
+        };
+        assert!(nan.validate().is_err());
+    }
+}

@@ -1,0 +1,444 @@
+//! The thrust channel on flight samples: the gate, the blocks, the
+//! learned curve, the track, the change test on `y` and the imbalance
+//! test, in one streaming state machine. Per sample the work is the gate
+//! and a few sums; per block (every `block_s`) the fit, the track and the
+//! two scans over at most `ref_blocks + window_blocks` blocks.
+//!
+//! A block joins the fit and the noise estimates only once it is older
+//! than the change test's window, so a change not yet decided teaches
+//! nothing. A decided change in `y` at block `j` closes the regime: the
+//! blocks before `j` end the old one, `j` and after start a new one, the
+//! reference of the next test is the new regime's. The track stays
+//! against the segment's first regime; the size of the last change is
+//! refined as its regime grows (`since_change`). A new segment (a gap, a
+//! landing) starts a new reference and keeps the learned slope, exponent
+//! and noise.
+
+use super::blocks::{Block, BlockBuilder};
+use super::calibration::{MIN_BETA_SD, MIN_EXPONENT_SD, ThrustCalibration};
+use super::config::ThrustConfig;
+use super::curve_fit::{CurveFit, CurveParams, Moments, Point};
+use super::gate::{GateCounts, ThrustGate};
+use super::imbalance::{ThrustLossEvidence, deviations, rms, scan_motors};
+use super::noise::{BlockNoise, NoiseLearner};
+use super::shift::{Shift, ShiftScan};
+use super::track::{block_ratio, level_ratio, log_ratio, ratio_of_log};
+use crate::drag_law::MassEstimate;
+use crate::error::Result;
+use crate::estimate::fuse::Gaussian;
+use crate::sample::{FlightSample, MAX_MOTORS};
+use std::collections::VecDeque;
+
+/// The prior of the blocks' noise of `y`: 2 % per block, AR(1) 0.3.
+const Y_NOISE_PRIOR: BlockNoise = BlockNoise { sd: 0.02, rho: 0.3 };
+/// The prior of a motor's deviation noise.
+const MOTOR_NOISE_PRIOR: BlockNoise = BlockNoise { sd: 0.02, rho: 0.3 };
+
+/// A change decided in `y`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThrustChange {
+    /// Sensor time of the change (the start of its first block), s.
+    pub at_s: f64,
+    /// Its first block's index.
+    pub block: u64,
+    /// `ln(m_after / m_before)` at the decision, with its variance.
+    pub log_change: Gaussian,
+    /// The statistic and its threshold.
+    pub stat: f64,
+    /// The threshold.
+    pub threshold: f64,
+}
+
+impl ThrustChange {
+    /// The relative change `m_after / m_before - 1`, with its variance.
+    pub fn relative(&self) -> Gaussian {
+        let r = ratio_of_log(self.log_change);
+        Gaussian::new(r.mean - 1.0, r.var)
+    }
+}
+
+/// The scan of `y` at a block (decided or not).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChangeScan {
+    /// The most likely shift.
+    pub shift: Shift,
+    /// The threshold it is decided at.
+    pub threshold: f64,
+}
+
+/// What the thrust channel says at the end of a block.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThrustOutput {
+    /// The block's means.
+    pub block: Block,
+    /// Its index in the flight.
+    pub index: u64,
+    /// `y` of the block (log mass up to a constant).
+    pub y: f64,
+    /// The learned slope and voltage exponent.
+    pub params: CurveParams,
+    /// The blocks' noise of `y`.
+    pub noise: BlockNoise,
+    /// The block's mass against the segment's start, `m / m_ref`, with its variance.
+    pub relative_mass: Option<Gaussian>,
+    /// The current regime's level against the segment's start.
+    pub level_mass: Option<Gaussian>,
+    /// With a calibration, the current regime's level as a mass.
+    pub absolute_mass: Option<MassEstimate>,
+    /// The scan of `y`.
+    pub scan: Option<ChangeScan>,
+    /// A change decided at this block.
+    pub change: Option<ThrustChange>,
+    /// The last decided change's size, `ln(m_now / m_before)`, refined as
+    /// its regime grows.
+    pub since_change: Option<Gaussian>,
+    /// The motors' imbalance (rms of the log shares about their mean).
+    pub imbalance_rms: Option<f64>,
+    /// The scan of the motors' shares.
+    pub imbalance: Option<ThrustLossEvidence>,
+    /// An imbalance change decided at this block.
+    pub imbalance_change: bool,
+}
+
+/// One block as the scans keep it.
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    index: u64,
+    end_s: f64,
+    point: Point,
+    dev: Option<[f64; MAX_MOTORS]>,
+    motors: usize,
+}
+
+/// The thrust channel's state (module docs).
+#[derive(Debug, Clone)]
+pub struct ThrustTracker {
+    cfg: ThrustConfig,
+    scan: ShiftScan,
+    y_threshold: f64,
+    calibration: Option<ThrustCalibration>,
+    gate: ThrustGate,
+    builder: BlockBuilder,
+    fit: CurveFit,
+    y_noise: NoiseLearner,
+    motor_noise: Vec<NoiseLearner>,
+    recent: VecDeque<Entry>,
+    next_index: u64,
+    next_learn: u64,
+    y_start: u64,
+    imb_start: u64,
+    reference: Option<Moments>,
+    before_change: Option<Moments>,
+    last_ln_v: f64,
+}
+
+impl ThrustTracker {
+    /// A tracker with the settings `cfg` (validated).
+    pub fn new(cfg: ThrustConfig) -> Result<Self> {
+        cfg.validate()?;
+        let scan = ShiftScan {
+            window_blocks: cfg.window_blocks,
+            min_after: cfg.min_after,
+            min_before: cfg.min_before,
+            ref_blocks: cfg.ref_blocks,
+        };
+        let beta = Gaussian::new(1.0, cfg.beta_prior_sd.powi(2));
+        let p = Gaussian::new(cfg.curve.voltage_exponent, cfg.exponent_prior_sd.powi(2));
+        Ok(Self {
+            y_threshold: scan.threshold(cfg.false_alarms_per_hour, cfg.block_s, 1),
+            scan,
+            calibration: None,
+            gate: ThrustGate::new(cfg),
+            builder: BlockBuilder::new(cfg.block_s, cfg.min_block_share),
+            fit: CurveFit::new(beta, p),
+            y_noise: NoiseLearner::new(Y_NOISE_PRIOR, cfg.sd_floor),
+            motor_noise: vec![NoiseLearner::new(MOTOR_NOISE_PRIOR, cfg.sd_floor); MAX_MOTORS],
+            recent: VecDeque::with_capacity(cfg.ref_blocks + cfg.window_blocks + 1),
+            next_index: 0,
+            next_learn: 0,
+            y_start: 0,
+            imb_start: 0,
+            reference: None,
+            before_change: None,
+            last_ln_v: 0.0,
+            cfg,
+        })
+    }
+
+    /// A tracker that reads the command with a calibration's curve, starts
+    /// from its slope and exponent, and states absolute masses.
+    pub fn with_calibration(cfg: ThrustConfig, cal: ThrustCalibration) -> Result<Self> {
+        let cfg = ThrustConfig {
+            curve: cal.curve,
+            ..cfg
+        };
+        let mut t = Self::new(cfg)?;
+        t.fit = CurveFit::new(
+            Gaussian::new(cal.beta, cal.cov[0][0].max(MIN_BETA_SD.powi(2))),
+            Gaussian::new(
+                cal.voltage_exponent,
+                cal.cov[1][1].max(MIN_EXPONENT_SD.powi(2)),
+            ),
+        );
+        t.calibration = Some(cal);
+        Ok(t)
+    }
+
+    /// The gate's counts.
+    pub fn gate_counts(&self) -> GateCounts {
+        self.gate.counts()
+    }
+
+    /// The threshold of the change test on `y`.
+    pub fn threshold(&self) -> f64 {
+        self.y_threshold
+    }
+
+    /// The learned slope and exponent now.
+    pub fn params(&self) -> CurveParams {
+        self.fit.params(&self.y_noise.noise())
+    }
+
+    /// This flight (its current regime) as a calibration at `mass_kg`.
+    pub fn calibration(&self, mass_kg: f64) -> Result<ThrustCalibration> {
+        let noise = self.y_noise.noise();
+        let m = self.fit.current();
+        ThrustCalibration::new(
+            self.cfg.curve,
+            &self.fit.params(&noise),
+            &m.mean(),
+            noise.var_of_mean(m.count()),
+            mass_kg,
+            m.count(),
+        )
+    }
+
+    /// Takes one flight sample; returns the thrust channel's output when
+    /// it closes a block.
+    pub fn push(&mut self, s: &FlightSample) -> Option<ThrustOutput> {
+        let gated = self.gate.check(s);
+        if !s.sensor_s.is_finite() {
+            return None;
+        }
+        let mut out = None;
+        if s.new_segment {
+            out = self.builder.flush().and_then(|b| self.on_block(b));
+            self.new_segment();
+        }
+        if let Some(b) = self.builder.push(s.sensor_s, gated.as_ref().ok()) {
+            out = self.on_block(b).or(out);
+        }
+        out
+    }
+
+    fn new_segment(&mut self) {
+        self.learn_until(u64::MAX);
+        self.fit.new_regime();
+        self.recent.clear();
+        self.y_start = self.next_index;
+        self.imb_start = self.next_index;
+        self.reference = None;
+        self.before_change = None;
+        self.y_noise.restart();
+        self.motor_noise.iter_mut().for_each(NoiseLearner::restart);
+    }
+
+    fn point_of(&mut self, b: &Block) -> Point {
+        if let Some(v) = b.voltage_v {
+            self.last_ln_v = (v / self.cfg.curve.voltage_ref_v).ln();
+        }
+        Point {
+            x1: b.share.ln(),
+            x2: self.last_ln_v,
+            z: b.specific_force.ln(),
+        }
+    }
+
+    fn on_block(&mut self, b: Block) -> Option<ThrustOutput> {
+        let point = self.point_of(&b);
+        if !(point.x1.is_finite() && point.x2.is_finite() && point.z.is_finite()) {
+            return None;
+        }
+        let n = b.motor_count.min(MAX_MOTORS);
+        let dev = if b.per_motor {
+            deviations(&b.motor_shares[..n])
+        } else {
+            None
+        };
+        let index = self.next_index;
+        self.next_index += 1;
+        self.recent.push_back(Entry {
+            index,
+            end_s: b.end_s,
+            point,
+            dev,
+            motors: n,
+        });
+        while self.recent.len() > self.cfg.ref_blocks + self.cfg.window_blocks {
+            self.recent.pop_front();
+        }
+        self.learn_until((index + 1).saturating_sub(self.cfg.window_blocks as u64));
+
+        let noise = self.y_noise.noise();
+        let params = self.fit.params(&noise);
+        let (scan, change) = self.scan_y(&params, &noise);
+        let imbalance = self.scan_imbalance(n);
+        let imbalance_change = imbalance.is_some_and(|e| e.decided());
+        if let Some(e) = imbalance.filter(|e| e.decided()) {
+            self.imb_start = index + 1 - e.after as u64;
+            self.motor_noise.iter_mut().for_each(NoiseLearner::restart);
+        }
+        let level = self.level();
+        let reference = self.reference.unwrap_or(*self.fit.current());
+        let has_ref = reference.count() > 0;
+        let relative_mass =
+            has_ref.then(|| ratio_of_log(block_ratio(&params, &noise, &point, &reference)));
+        let level_mass = (has_ref && level.count() > 0)
+            .then(|| ratio_of_log(level_ratio(&params, &noise, &level, &reference)));
+        let since_change = self
+            .before_change
+            .filter(|_| level.count() > 0)
+            .map(|before| level_ratio(&params, &noise, &level, &before));
+        let absolute_mass = self.calibration.filter(|_| level.count() > 0).map(|cal| {
+            let g = log_ratio(
+                &params,
+                &level.mean(),
+                noise.var_of_mean(level.count()),
+                &cal.point(),
+                cal.mean_var,
+            );
+            let m = cal.mass_kg * g.mean.exp();
+            MassEstimate {
+                mass: m,
+                var: m * m * g.var,
+            }
+        });
+        Some(ThrustOutput {
+            block: b,
+            index,
+            y: params.y(&point),
+            params,
+            noise,
+            relative_mass,
+            level_mass,
+            absolute_mass,
+            scan,
+            change,
+            since_change,
+            imbalance_rms: dev.map(|d| rms(&d, n)),
+            imbalance,
+            imbalance_change,
+        })
+    }
+
+    /// The current regime's level: its learned moments and the blocks of
+    /// the window not yet learned.
+    fn level(&self) -> Moments {
+        let mut m = *self.fit.current();
+        for e in self
+            .recent
+            .iter()
+            .filter(|e| e.index >= self.next_learn.max(self.y_start))
+        {
+            m.add(e.point);
+        }
+        m
+    }
+
+    /// Learns the blocks before index `end` not yet learned.
+    fn learn_until(&mut self, end: u64) {
+        let params = self.fit.params(&self.y_noise.noise());
+        let from = self.next_learn;
+        for e in self
+            .recent
+            .iter()
+            .filter(|e| e.index >= from && e.index < end)
+        {
+            self.fit.add(e.point);
+            self.y_noise.push(params.y(&e.point));
+            if let Some(d) = e.dev {
+                for (l, v) in self.motor_noise.iter_mut().zip(&d[..e.motors]) {
+                    l.push(*v);
+                }
+            }
+        }
+        self.next_learn = self.next_learn.max(end.min(self.next_index));
+    }
+
+    fn scan_y(
+        &mut self,
+        params: &CurveParams,
+        noise: &BlockNoise,
+    ) -> (Option<ChangeScan>, Option<ThrustChange>) {
+        let y: Vec<f64> = self
+            .recent
+            .iter()
+            .filter(|e| e.index >= self.y_start)
+            .map(|e| params.y(&e.point))
+            .collect();
+        let Some(shift) = self.scan.scan(&y, noise) else {
+            return (None, None);
+        };
+        let scan = ChangeScan {
+            shift,
+            threshold: self.y_threshold,
+        };
+        if shift.stat <= self.y_threshold {
+            return (Some(scan), None);
+        }
+        let j = self.next_index - shift.after as u64;
+        let at_s = self
+            .recent
+            .iter()
+            .find(|e| e.index == j)
+            .map_or(f64::NAN, |e| e.end_s - self.cfg.block_s);
+        // close the old regime at j
+        self.learn_until(j);
+        let old = *self.fit.current();
+        if self.reference.is_none() {
+            self.reference = Some(old);
+        }
+        self.before_change = Some(old);
+        self.fit.new_regime();
+        self.y_start = j;
+        self.next_learn = j;
+        self.y_noise.restart();
+        let change = ThrustChange {
+            at_s,
+            block: j,
+            log_change: shift.delta,
+            stat: shift.stat,
+            threshold: self.y_threshold,
+        };
+        (Some(scan), Some(change))
+    }
+
+    fn scan_imbalance(&self, n: usize) -> Option<ThrustLossEvidence> {
+        let entries: Vec<&Entry> = self
+            .recent
+            .iter()
+            .rev()
+            .take_while(|e| e.index >= self.imb_start && e.dev.is_some() && e.motors == n)
+            .collect();
+        if entries.is_empty() || n < 2 {
+            return None;
+        }
+        let series: Vec<Vec<f64>> = (0..n)
+            .map(|i| {
+                entries
+                    .iter()
+                    .rev()
+                    .filter_map(|e| e.dev.map(|d| d[i]))
+                    .collect()
+            })
+            .collect();
+        let noise: Vec<BlockNoise> = self.motor_noise[..n]
+            .iter()
+            .map(NoiseLearner::noise)
+            .collect();
+        let threshold = self
+            .scan
+            .threshold(self.cfg.false_alarms_per_hour, self.cfg.block_s, n);
+        scan_motors(&self.scan, &series, &noise, threshold)
+    }
+}
