@@ -18,6 +18,7 @@
 //!   (too little excitation), said once until the information returns.
 
 use crate::drag_law::MassEstimate;
+use crate::estimate::fuse::Gaussian;
 use serde::Serialize;
 
 /// Detector settings.
@@ -111,6 +112,21 @@ impl Detector {
                 ),
             )
         })
+    }
+
+    /// A loss of thrust decided now (thrust per command changed by
+    /// `change`, relative, with its variance; the motors' shares moved):
+    /// its warning, which says it is not a payload.
+    pub fn thrust_loss(&self, t_s: f64, change: Gaussian) -> Alert {
+        alert(
+            t_s,
+            Severity::Warning,
+            format!(
+                "Thrust loss {:+.0} % (+-{:.0}), not a payload",
+                100.0 * change.mean,
+                100.0 * change.sd()
+            ),
+        )
     }
 
     /// Evaluates the land-now condition on `est` (None: no estimate now,

@@ -136,8 +136,16 @@ impl Driver {
         });
         if self.pipeline.is_none() || off {
             let history = self.pipeline.take();
-            let pc = self.cfg.pipeline.clone();
-            match Pipeline::new(pc, s.period_s, self.axes(), self.laws.clone()) {
+            let built = if s.vertical.is_some() {
+                let pc = self.cfg.pipeline.with_thrust_channel();
+                let thrust = pc.thrust;
+                Pipeline::new(pc, s.period_s, self.axes(), self.laws.clone())
+                    .and_then(|p| p.with_thrust(thrust))
+            } else {
+                let pc = self.cfg.pipeline.clone();
+                Pipeline::new(pc, s.period_s, self.axes(), self.laws.clone())
+            };
+            match built {
                 Ok(mut p) => {
                     if let Some(h) = history {
                         // a new IMU rate, the same vehicle: keep what it flew
@@ -151,14 +159,13 @@ impl Driver {
                 }
             }
         }
-        let axes = self.axes();
         let Some(p) = self.pipeline.as_mut() else {
             return;
         };
         if s.new_segment && !off {
             p.break_segment();
         }
-        if let Some(out) = p.push(s.sensor_s, &s.axes[..axes]) {
+        if let Some(out) = p.push_sample(s) {
             self.events.push(Event::Output(Box::new(out)));
         }
     }

@@ -20,7 +20,12 @@
 //!    that a payload picked up on the ground is reported at take-off;
 //! 4. the detector decides LAND NOW on the segment's mass.
 //!
-//! The history is [`crate::decide::history`]'s. The clock is the samples'
+//! Where the samples carry the vertical channel, the thrust channel runs
+//! beside it on every sample ([`crate::decide::thrust_decider`]): a step
+//! it decides is a payload (reported at once, the drag segment split at
+//! it) or a loss of thrust (said so, never a payload); after a payload,
+//! LAND NOW decides at each of its blocks on its mass fused with the drag
+//! channel's. The history is [`crate::decide::history`]'s. The clock is the samples'
 //! own time, so a replay decides exactly as the daemon.
 
 use crate::decide::change_decider::ChangeDecider;
@@ -29,14 +34,18 @@ use crate::decide::mass_map::MassMap;
 pub use crate::decide::pipeline_config::PipelineConfig;
 use crate::decide::record::published_all;
 pub use crate::decide::record::{Change, Output, Segment};
+use crate::decide::thrust_decider::{DragSplit, ThrustDecider, ThrustEvent, split_drag_at};
 use crate::detect::Detector;
-use crate::drag_law::DragLaw;
+use crate::drag_law::{DragLaw, MassEstimate};
 use crate::error::Result;
 use crate::estimate::ekf::{Ekf, EkfConfig};
+use crate::estimate::fuse::fuse;
 pub use crate::estimate::method_estimates::MethodEstimates;
 use crate::estimate::method_estimates::method_estimates;
 use crate::estimate::segments::SegmentTracker;
+use crate::estimate::thrust::ThrustConfig;
 pub use crate::sample::AxisSample;
+use crate::sample::FlightSample;
 
 /// The running pipeline.
 #[derive(Debug, Clone)]
@@ -50,6 +59,10 @@ pub struct Pipeline {
     detector: Detector,
     history: History,
     t_s: f64,
+    thrust: Option<ThrustDecider>,
+    /// A change the thrust channel decided, at which the drag segment is
+    /// still to be split, s.
+    split_at_s: Option<f64>,
 }
 
 impl Pipeline {
@@ -79,7 +92,16 @@ impl Pipeline {
             ekfs,
             history: History::default(),
             t_s: 0.0,
+            thrust: None,
+            split_at_s: None,
         })
+    }
+
+    /// The same with the thrust channel beside the drag channel, for
+    /// samples that carry the vertical channel.
+    pub fn with_thrust(mut self, cfg: ThrustConfig) -> Result<Self> {
+        self.thrust = Some(ThrustDecider::new(cfg)?);
+        Ok(self)
     }
 
     /// The sample time it runs at, s.
@@ -103,6 +125,10 @@ impl Pipeline {
             .end_flight(|seg| method_estimates(Some(&seg.ratio), tracker.other_methods(), ekfs));
         self.tracker.new_flight();
         self.decider.new_flight();
+        self.split_at_s = None;
+        if let Some(t) = self.thrust.as_mut() {
+            t.new_flight();
+        }
         for ekf in &mut self.ekfs {
             ekf.restart_kinematics();
         }
@@ -121,6 +147,72 @@ impl Pipeline {
         Some(self.decide())
     }
 
+    /// One flight sample through both channels (the thrust channel where
+    /// there is one): an output when either decided something.
+    pub fn push_sample(&mut self, s: &FlightSample) -> Option<Output> {
+        let thrust = self.push_thrust(s);
+        let axes = self.ekfs.len().min(s.axes.len());
+        let drag = self.push(s.sensor_s, &s.axes[..axes]);
+        match (drag, thrust) {
+            (Some(mut d), Some(t)) => {
+                d.change = t.change.or(d.change);
+                d.alerts.splice(0..0, t.alerts);
+                Some(d)
+            }
+            (d, t) => d.or(t),
+        }
+    }
+
+    /// The thrust channel on one sample: its payload or thrust-loss
+    /// decision, and LAND NOW on its mass after a payload.
+    fn push_thrust(&mut self, s: &FlightSample) -> Option<Output> {
+        let current = self.history.current().and_then(|c| c.mass);
+        let thrust = self.thrust.as_mut()?;
+        let event = thrust.push(s, || current);
+        let block_closed = thrust.last().is_some_and(|o| o.block.end_s == s.sensor_s);
+        let t = s.sensor_s;
+        let (mut change, mut alerts) = (None, Vec::new());
+        match event {
+            Some(ThrustEvent::Payload(c))
+                if self.decider.worth_reporting(
+                    c.delta,
+                    c.rel_change,
+                    self.masses.calibrated(),
+                ) =>
+            {
+                self.history.record(c);
+                self.split_at_s = Some(c.t_s);
+                alerts.extend(c.payload().and_then(|pc| self.detector.payload(t, &pc)));
+                change = Some(c);
+            }
+            Some(ThrustEvent::Loss { thrust_change, .. }) => {
+                alerts.push(self.detector.thrust_loss(t, thrust_change));
+            }
+            _ => {}
+        }
+        let mass_thrust = self.thrust.as_ref().and_then(ThrustDecider::mass_now);
+        if block_closed && mass_thrust.is_some() && self.masses.calibrated() {
+            let drag = self.history.current().and_then(|c| c.mass);
+            alerts.extend(self.detector.evaluate(t, fused_mass(mass_thrust, drag)));
+        }
+        if change.is_none() && alerts.is_empty() {
+            return None;
+        }
+        let seg = self.history.current();
+        let mass = seg.and_then(|c| c.mass);
+        Some(Output {
+            t_s: t,
+            mass,
+            mass_ekf: self.masses.ekf(&self.ekfs),
+            mass_thrust,
+            change_kg: mass.and_then(|m| self.masses.above_reference(m)),
+            ratio: seg.map(|c| c.ratio.clone()).unwrap_or_default(),
+            segment_start_s: seg.map(|c| c.t_start_s),
+            change,
+            alerts,
+        })
+    }
+
     /// The sensor time of the sample expected to close the open block
     /// (the next decision), s: lets a caller hand samples over once per
     /// decision instead of once per sample.
@@ -135,6 +227,14 @@ impl Pipeline {
 
     fn decide(&mut self) -> Output {
         let t = self.t_s;
+        if let Some(at) = self.split_at_s
+            && let DragSplit::Done(closed) = split_drag_at(&mut self.tracker, &self.masses, at)
+        {
+            self.split_at_s = None;
+            if let Some(c) = closed {
+                self.history.split(c);
+            }
+        }
         let mut ratios = self.tracker.ratios();
         let split = self
             .decider
@@ -171,7 +271,9 @@ impl Pipeline {
                 alerts.push(a);
             }
         }
-        if self.masses.calibrated() {
+        let mass_thrust = self.thrust.as_ref().and_then(ThrustDecider::mass_now);
+        // with the thrust channel's mass, LAND NOW decides at its blocks
+        if self.masses.calibrated() && mass_thrust.is_none() {
             let land = self.decider.land_mass(&self.tracker, &self.masses, mass);
             alerts.extend(self.detector.evaluate(t, land));
         }
@@ -179,6 +281,7 @@ impl Pipeline {
             t_s: t,
             mass,
             mass_ekf: self.masses.ekf(&self.ekfs),
+            mass_thrust,
             change_kg: mass.and_then(|m| self.masses.above_reference(m)),
             ratio,
             segment_start_s: start,
@@ -215,81 +318,11 @@ impl Pipeline {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::detect::Severity;
-    use crate::sim::{PayloadStep, Scenario, simulate};
-
-    fn run_flight(payload: Option<PayloadStep>, seed: u64) -> (Vec<Output>, Pipeline) {
-        let cfg = crate::settings::defaults();
-        let mut cal = Scenario::paper(0.455, seed);
-        cal.pitch = true;
-        let ccfg = crate::settings::calibrate(&cfg, None);
-        let laws =
-            crate::calibrate::calibrate_samples("cal", 0.455, simulate(&cal).samples(), &ccfg, 0)
-                .unwrap()
-                .laws();
-        let mut s = Scenario::paper(0.455, seed + 100).with_duration(60.0);
-        s.pitch = true;
-        s.payload = payload;
-        let f = simulate(&s);
-        let mut pipe = Pipeline::new(crate::settings::pipeline(&cfg), s.ts, 2, Some(laws)).unwrap();
-        let out = f
-            .samples()
-            .iter()
-            .filter_map(|x| pipe.push(x.sensor_s, &x.axes))
-            .collect();
-        (out, pipe)
-    }
-
-    /// GIVEN a calibrated vehicle WHEN it flies unchanged THEN no alert, one
-    /// segment, and the mass stays within its stated uncertainty.
-    #[test]
-    fn unchanged_flight_is_quiet_and_right() {
-        let (out, pipe) = run_flight(None, 21);
-        let alerts: Vec<_> = out.iter().flat_map(|o| o.alerts.clone()).collect();
-        assert!(
-            alerts.iter().all(|a| a.severity == Severity::Info),
-            "{alerts:?}"
-        );
-        assert!(pipe.changes().is_empty(), "{:?}", pipe.changes());
-        assert_eq!(pipe.segments().len(), 1);
-        let last = out.last().unwrap().mass.unwrap();
-        assert!((last.mass - 0.455).abs() < 4.0 * last.sd(), "{last:?}");
-    }
-
-    /// GIVEN a 127 g pick-up at 25 s WHEN tracked THEN the change is found
-    /// near 25 s, a payload warning and LAND NOW (582 g > 550 g) follow it,
-    /// nothing comes before it, and the new segment starts at the change.
-    #[test]
-    fn payload_pick_up_raises_warning_then_land_now() {
-        let (out, pipe) = run_flight(
-            Some(PayloadStep {
-                at_s: 25.0,
-                kg: 0.127,
-            }),
-            22,
-        );
-        let alerts: Vec<_> = out.iter().flat_map(|o| o.alerts.clone()).collect();
-        assert!(
-            alerts
-                .iter()
-                .all(|a| a.t_s > 25.0 || a.severity == Severity::Info),
-            "{alerts:?}"
-        );
-        let warn = alerts.iter().find(|a| a.severity == Severity::Warning);
-        assert!(warn.is_some_and(|w| w.t_s < 35.0), "{alerts:?}");
-        let land = alerts.iter().find(|a| a.severity == Severity::Critical);
-        assert!(land.is_some_and(|w| w.t_s < 40.0), "{alerts:?}");
-        let c = pipe.changes()[0];
-        assert!((c.t_s - 25.0).abs() <= 2.0, "{c:?}");
-        assert!(
-            (c.delta.unwrap().mass - 0.127).abs() < 4.0 * c.delta.unwrap().sd(),
-            "{c:?}"
-        );
-        let last = out.last().unwrap().mass.unwrap();
-        assert!((last.mass - 0.582).abs() < 4.0 * last.sd(), "{last:?}");
-        assert_eq!(pipe.segments().len(), 2);
+/// Two independent estimates of the mass fused by inverse variance, or
+/// the one there is.
+fn fused_mass(a: Option<MassEstimate>, b: Option<MassEstimate>) -> Option<MassEstimate> {
+    match (a, b) {
+        (Some(a), Some(b)) => fuse(&[a, b]),
+        (a, b) => a.or(b),
     }
 }

@@ -8,6 +8,7 @@ use crate::config::Config;
 use crate::detect::DetectorConfig;
 use crate::driver::DriverConfig;
 use crate::estimate::iv::IvOptions;
+use crate::estimate::thrust::ThrustConfig;
 use crate::gate::GateConfig;
 use crate::ingest::ReaderConfig;
 use crate::mavlink::decode::DecoderConfig;
@@ -48,6 +49,7 @@ pub fn pipeline(cfg: &Config) -> PipelineConfig {
         iv: IvOptions::bias_robust(),
         ekf_q_a: e.ekf_q_a,
         detector: detector(cfg),
+        thrust: ThrustConfig::default(),
     }
 }
 

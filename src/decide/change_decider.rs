@@ -43,7 +43,7 @@
 
 use super::mass_map::MassMap;
 use super::pipeline_config::PipelineConfig;
-use super::record::{Change, Segment, published};
+use super::record::{Change, Channel, Segment, published};
 use crate::drag_law::MassEstimate;
 use crate::estimate::change::Parts;
 use crate::estimate::fuse::Gaussian;
@@ -171,6 +171,7 @@ impl ChangeDecider {
             mass_after_kg,
             rel_change: c.rel_change,
             stat: c.stat,
+            channel: Channel::Drag,
         };
         Some(Split { change, closed })
     }
@@ -208,13 +209,14 @@ impl ChangeDecider {
             mass_after_kg: cur.mass.map(|m| m.mass),
             rel_change: pooled.gaussian(),
             stat,
+            channel: Channel::Drag,
         })
     }
 
     /// A significant change is reported (and splits the segment) when it
     /// is at least the smallest change worth reporting and known to within
     /// it (module docs).
-    fn worth_reporting(
+    pub fn worth_reporting(
         &self,
         delta: Option<MassEstimate>,
         rel: Gaussian,

@@ -5,6 +5,8 @@
 //!   statistic with its equation;
 //! - [`mass_map`]: ratios to masses through the calibrated drag laws, the
 //!   fusion over axes and a change's variance;
+//! - [`thrust_decider`]: the thrust channel's steps read as a payload or
+//!   a loss of thrust, and the mass after a payload;
 //! - [`history`]: the segments and changes flown so far;
 //! - [`record`]: the records they pass around (segments, changes, a
 //!   decision's output) and [`pipeline_config`]: the settings.
@@ -18,3 +20,4 @@ pub mod history;
 pub mod mass_map;
 pub mod pipeline_config;
 pub mod record;
+pub mod thrust_decider;

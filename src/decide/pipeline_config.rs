@@ -6,6 +6,7 @@ use crate::detect::DetectorConfig;
 use crate::error::{EstimateError, Result};
 use crate::estimate::iv::IvOptions;
 use crate::estimate::segments::SegmentConfig;
+use crate::estimate::thrust::ThrustConfig;
 
 /// Pipeline settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,6 +33,9 @@ pub struct PipelineConfig {
     pub ekf_q_a: f64,
     /// Decisions.
     pub detector: DetectorConfig,
+    /// The thrust channel, where the samples carry the vertical channel
+    /// (its false-alarm rate is set by [`Self::with_thrust_channel`]).
+    pub thrust: ThrustConfig,
 }
 
 impl PipelineConfig {
@@ -45,6 +49,21 @@ impl PipelineConfig {
             "sample time {ts} s, window {} s, first segment {} s",
             self.window_s, self.min_window_s
         )))
+    }
+
+    /// The settings with the thrust channel beside the drag channel: the
+    /// configured false-alarm rate shared by the two change tests, half
+    /// each (`alerts.false_alarms_per_hour` covers both together).
+    pub fn with_thrust_channel(&self) -> Self {
+        let rate = self.false_alarms_per_hour / 2.0;
+        Self {
+            false_alarms_per_hour: rate,
+            thrust: ThrustConfig {
+                false_alarms_per_hour: rate,
+                ..self.thrust
+            },
+            ..self.clone()
+        }
     }
 
     /// The segment estimator's settings at sample time `ts`.

@@ -8,7 +8,19 @@ use crate::drag_law::MassEstimate;
 use crate::estimate::fuse::Gaussian;
 use crate::estimate::segment_solve::RunRatio;
 
-/// A change the segment estimator decided.
+/// Which channel decided a change.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Channel {
+    /// The lateral drag ratio (the segment IV's change scan).
+    Drag,
+    /// Thrust per command against the vertical specific force.
+    Thrust,
+    /// Both, each on its own data.
+    Both,
+}
+
+/// A change the segment estimator or the thrust channel decided.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Change {
     /// Estimated time of the change, s (a take-off for a change between flights).
@@ -19,11 +31,14 @@ pub struct Change {
     pub delta: Option<MassEstimate>,
     /// The mass after it: the mass before plus the change, kg.
     pub mass_after_kg: Option<f64>,
-    /// Relative change of the ratio with its variance.
+    /// Relative change of the deciding channel's ratio (drag to mass, or
+    /// command to specific force) with its variance.
     pub rel_change: Gaussian,
     /// The statistic `T` (chi-square scale; its threshold in
-    /// `Pipeline::threshold`).
+    /// `Pipeline::threshold`, or the thrust channel's).
     pub stat: f64,
+    /// Which channel decided it.
+    pub channel: Channel,
 }
 
 impl Change {
@@ -68,6 +83,9 @@ pub struct Output {
     pub mass: Option<MassEstimate>,
     /// EKF mass fused over axes.
     pub mass_ekf: Option<MassEstimate>,
+    /// The thrust channel's mass (after a payload it decided: the mass
+    /// before times its step), kg.
+    pub mass_thrust: Option<MassEstimate>,
     /// Change against the reference mass, kg.
     pub change_kg: Option<f64>,
     /// Ratio per axis from the segment IV as published ([`published`]), 1/s.
