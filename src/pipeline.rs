@@ -25,21 +25,21 @@
 //! it decides is a payload (reported at once, the drag segment split at
 //! it) or a loss of thrust (said so, never a payload); after a payload,
 //! LAND NOW decides at each of its blocks on its mass fused with the drag
-//! channel's. The history is [`crate::decide::history`]'s. The clock is the samples'
-//! own time, so a replay decides exactly as the daemon.
+//! channel's. The history is [`crate::decide::history`]'s. The clock is
+//! the samples' own time, so a replay decides exactly as the daemon.
 
 use crate::decide::change_decider::ChangeDecider;
 use crate::decide::history::History;
 use crate::decide::mass_map::MassMap;
 pub use crate::decide::pipeline_config::PipelineConfig;
 use crate::decide::record::published_all;
-pub use crate::decide::record::{Change, Output, Segment};
-use crate::decide::thrust_decider::{DragSplit, ThrustDecider, ThrustEvent, split_drag_at};
-use crate::detect::Detector;
+pub use crate::decide::record::{Change, Channel, Output, Segment};
+use crate::decide::thrust_decider::{ThrustDecider, split_pending};
+use crate::detect::{Alert, Detector};
 use crate::drag_law::{DragLaw, MassEstimate};
 use crate::error::Result;
 use crate::estimate::ekf::{Ekf, EkfConfig};
-use crate::estimate::fuse::fuse;
+use crate::estimate::fuse::Gaussian;
 pub use crate::estimate::method_estimates::MethodEstimates;
 use crate::estimate::method_estimates::method_estimates;
 use crate::estimate::segments::SegmentTracker;
@@ -163,54 +163,21 @@ impl Pipeline {
         }
     }
 
-    /// The thrust channel on one sample: its payload or thrust-loss
-    /// decision, and LAND NOW on its mass after a payload.
+    /// The thrust channel on one sample ([`ThrustDecider::decide`]).
     fn push_thrust(&mut self, s: &FlightSample) -> Option<Output> {
-        let current = self.history.current().and_then(|c| c.mass);
+        let seg = self.history.current();
+        let calibrated = self.masses.calibrated();
         let thrust = self.thrust.as_mut()?;
-        let event = thrust.push(s, || current);
-        let block_closed = thrust.last().is_some_and(|o| o.block.end_s == s.sensor_s);
-        let t = s.sensor_s;
-        let (mut change, mut alerts) = (None, Vec::new());
-        match event {
-            Some(ThrustEvent::Payload(c))
-                if self.decider.worth_reporting(
-                    c.delta,
-                    c.rel_change,
-                    self.masses.calibrated(),
-                ) =>
-            {
-                self.history.record(c);
-                self.split_at_s = Some(c.t_s);
-                alerts.extend(c.payload().and_then(|pc| self.detector.payload(t, &pc)));
-                change = Some(c);
-            }
-            Some(ThrustEvent::Loss { thrust_change, .. }) => {
-                alerts.push(self.detector.thrust_loss(t, thrust_change));
-            }
-            _ => {}
-        }
-        let mass_thrust = self.thrust.as_ref().and_then(ThrustDecider::mass_now);
-        if block_closed && mass_thrust.is_some() && self.masses.calibrated() {
-            let drag = self.history.current().and_then(|c| c.mass);
-            alerts.extend(self.detector.evaluate(t, fused_mass(mass_thrust, drag)));
-        }
-        if change.is_none() && alerts.is_empty() {
-            return None;
+        let d = thrust.decide(s, seg, &self.decider, &mut self.detector, calibrated)?;
+        if let Some(c) = d.change {
+            self.history.record(c);
+            self.split_at_s = Some(c.t_s);
         }
         let seg = self.history.current();
-        let mass = seg.and_then(|c| c.mass);
-        Some(Output {
-            t_s: t,
-            mass,
-            mass_ekf: self.masses.ekf(&self.ekfs),
-            mass_thrust,
-            change_kg: mass.and_then(|m| self.masses.above_reference(m)),
-            ratio: seg.map(|c| c.ratio.clone()).unwrap_or_default(),
-            segment_start_s: seg.map(|c| c.t_start_s),
-            change,
-            alerts,
-        })
+        let mass = d.landing.or(seg.and_then(|c| c.mass));
+        let ratio = seg.map(|c| c.ratio.clone()).unwrap_or_default();
+        let start = seg.map(|c| c.t_start_s);
+        Some(self.output(s.sensor_s, mass, ratio, start, d.change, d.alerts))
     }
 
     /// The sensor time of the sample expected to close the open block
@@ -227,14 +194,8 @@ impl Pipeline {
 
     fn decide(&mut self) -> Output {
         let t = self.t_s;
-        if let Some(at) = self.split_at_s
-            && let DragSplit::Done(closed) = split_drag_at(&mut self.tracker, &self.masses, at)
-        {
-            self.split_at_s = None;
-            if let Some(c) = closed {
-                self.history.split(c);
-            }
-        }
+        let (tracker, masses) = (&mut self.tracker, &self.masses);
+        split_pending(&mut self.split_at_s, tracker, masses, &mut self.history);
         let mut ratios = self.tracker.ratios();
         let split = self
             .decider
@@ -267,21 +228,33 @@ impl Pipeline {
         let mut alerts = Vec::new();
         if let Some(c) = change {
             self.history.record(c);
-            if let Some(a) = c.payload().and_then(|pc| self.detector.payload(t, &pc)) {
-                alerts.push(a);
-            }
+            alerts.extend(c.payload().and_then(|pc| self.detector.payload(t, &pc)));
         }
-        let mass_thrust = self.thrust.as_ref().and_then(ThrustDecider::mass_now);
+        let seg = self.history.current();
+        let landing = self.thrust.as_ref().and_then(|th| th.mass_with_drag(seg));
         // with the thrust channel's mass, LAND NOW decides at its blocks
-        if self.masses.calibrated() && mass_thrust.is_none() {
+        if self.masses.calibrated() && landing.is_none() {
             let land = self.decider.land_mass(&self.tracker, &self.masses, mass);
             alerts.extend(self.detector.evaluate(t, land));
         }
+        self.output(t, landing.or(mass), ratio, start, change, alerts)
+    }
+
+    /// The output of a decision at `t`.
+    fn output(
+        &self,
+        t: f64,
+        mass: Option<MassEstimate>,
+        ratio: Vec<Option<Gaussian>>,
+        start: Option<f64>,
+        change: Option<Change>,
+        alerts: Vec<Alert>,
+    ) -> Output {
         Output {
             t_s: t,
             mass,
             mass_ekf: self.masses.ekf(&self.ekfs),
-            mass_thrust,
+            mass_thrust: self.thrust.as_ref().and_then(ThrustDecider::mass_now),
             change_kg: mass.and_then(|m| self.masses.above_reference(m)),
             ratio,
             segment_start_s: start,
@@ -312,17 +285,13 @@ impl Pipeline {
         self.history.changes()
     }
 
+    /// The thrust channel, where there is one.
+    pub fn thrust(&self) -> Option<&ThrustDecider> {
+        self.thrust.as_ref()
+    }
+
     /// The calibrated drag laws, if any.
     pub fn laws(&self) -> Option<&[DragLaw]> {
         self.masses.laws()
-    }
-}
-
-/// Two independent estimates of the mass fused by inverse variance, or
-/// the one there is.
-fn fused_mass(a: Option<MassEstimate>, b: Option<MassEstimate>) -> Option<MassEstimate> {
-    match (a, b) {
-        (Some(a), Some(b)) => fuse(&[a, b]),
-        (a, b) => a.or(b),
     }
 }

@@ -12,7 +12,7 @@ pub use crate::ingest::{
     Ingest, Ingested, LogRange, LogStats, ReaderConfig, SampleCounters, read_log,
 };
 use crate::logs::{LogFormat, RecordStats};
-use crate::pipeline::{Output, Pipeline};
+use crate::pipeline::{Channel, Output, Pipeline};
 use crate::sample::Input;
 use serde::{Serialize, Serializer};
 use std::collections::BTreeMap;
@@ -117,6 +117,11 @@ pub struct MethodSummary {
     pub mass_sd_kg: Option<f64>,
     /// Ratio and sd per axis, 1/s.
     pub ratio: BTreeMap<String, [f64; 2]>,
+    /// The thrust channel only: its current level against the segment's
+    /// start, `m / m_start`, and its sd (a relative track, with or without
+    /// a calibration).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relative_mass: Option<[f64; 2]>,
     /// What a reader must know before using this method's numbers (the
     /// reference methods that are biased by design), else absent.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -155,6 +160,8 @@ pub struct ChangeSummary {
     pub statistic: f64,
     /// The threshold of the configured false-alarm rate.
     pub threshold: f64,
+    /// Which channel decided it: `drag`, `thrust` or `both`.
+    pub channel: Channel,
 }
 
 /// What became of one file of a replay (interface.md's `status`).
@@ -451,7 +458,24 @@ fn method_summaries(p: &Pipeline) -> BTreeMap<String, MethodSummary> {
                 mass_kg: fused.map(|m| m.mass),
                 mass_sd_kg: fused.map(|m| m.sd()),
                 ratio,
+                relative_mass: None,
                 caveat: caveat(method),
+            },
+        );
+    }
+    if let Some(t) = p.thrust() {
+        let mass = t.mass_now();
+        out.insert(
+            "thrust".to_string(),
+            MethodSummary {
+                mass_kg: mass.map(|m| m.mass),
+                mass_sd_kg: mass.map(|m| m.sd()),
+                ratio: BTreeMap::new(),
+                relative_mass: t
+                    .last()
+                    .and_then(|o| o.level_mass)
+                    .map(|g| [g.mean, g.sd()]),
+                caveat: None,
             },
         );
     }
@@ -500,7 +524,11 @@ fn change_summaries(p: &Pipeline, to_log: f64) -> Vec<ChangeSummary> {
             delta_sd_kg: c.delta.map(|d| d.sd()),
             ratio_change: c.rel_change.mean,
             statistic: c.stat,
-            threshold: p.threshold(),
+            threshold: match c.channel {
+                Channel::Thrust => p.thrust().map_or(f64::NAN, |t| t.threshold()),
+                _ => p.threshold(),
+            },
+            channel: c.channel,
         })
         .collect()
 }

@@ -7,7 +7,7 @@
 //! ([`mailbox`]); the thread runs the same [`crate::driver::Driver`] as a
 //! replay. The loop also publishes:
 //! HEARTBEAT at 1 Hz as an onboard controller, NAMED_VALUE_FLOAT (MASS,
-//! MASS_SD, DMASS, MASS_EKF) at 2 Hz, STATUSTEXT for every alert, and
+//! MASS_SD, DMASS, MASS_EKF, MASS_THR) at 2 Hz, STATUSTEXT for every alert, and
 //! SET_MESSAGE_INTERVAL requests at start and after a link loss, checking
 //! the COMMAND_ACK. A COMMAND_LONG MAV_CMD_USER_1 addressed to massest
 //! makes the coming flight a calibration flight. Nothing is sent before the

@@ -24,11 +24,14 @@
 //! (other data, independent errors). While a thrust loss is in force the
 //! thrust channel says nothing about the mass.
 
+use super::change_decider::ChangeDecider;
+use super::history::History;
 use super::mass_map::MassMap;
 use super::record::{Change, Channel, Segment, published};
+use crate::detect::{Alert, Detector};
 use crate::drag_law::MassEstimate;
 use crate::error::Result;
-use crate::estimate::fuse::Gaussian;
+use crate::estimate::fuse::{Gaussian, fuse};
 use crate::estimate::segment_solve::RunRatio;
 use crate::estimate::segments::SegmentTracker;
 use crate::estimate::thrust::tracker::ThrustChange;
@@ -56,6 +59,8 @@ pub enum ThrustEvent {
 struct Anchor {
     before: MassEstimate,
     step: Gaussian,
+    /// Sensor time of the payload's step, s.
+    at_s: f64,
 }
 
 /// The thrust channel's tracker and the state of its decisions.
@@ -141,6 +146,7 @@ impl ThrustDecider {
             self.anchor = Some(Anchor {
                 before: m0,
                 step: c.log_change,
+                at_s: c.at_s,
             });
         }
         Some(ThrustEvent::Payload(Change {
@@ -164,6 +170,75 @@ impl ThrustDecider {
             mass: m,
             var: m * m * (a.step.var + a.before.var / (a.before.mass * a.before.mass)),
         })
+    }
+}
+
+/// What one thrust block decided, for the pipeline to record and publish.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThrustDecision {
+    /// A payload change worth reporting.
+    pub change: Option<Change>,
+    /// Its warning, a thrust-loss warning, LAND NOW.
+    pub alerts: Vec<Alert>,
+    /// The mass LAND NOW decided on ([`ThrustDecider::mass_with_drag`]).
+    pub landing: Option<MassEstimate>,
+}
+
+impl ThrustDecider {
+    /// One flight sample and, at a closed block, its decisions: a payload
+    /// worth reporting (`decider`'s test) warned of, a thrust loss said,
+    /// and LAND NOW on [`Self::mass_with_drag`] (with a calibration) at
+    /// every block once a payload was decided. `seg` is the drag
+    /// channel's current segment. None when nothing is to be said.
+    pub fn decide(
+        &mut self,
+        s: &FlightSample,
+        seg: Option<&Segment>,
+        decider: &ChangeDecider,
+        detector: &mut Detector,
+        calibrated: bool,
+    ) -> Option<ThrustDecision> {
+        let event = self.push(s, || seg.and_then(|c| c.mass));
+        let block_closed = self.last.is_some_and(|o| o.block.end_s == s.sensor_s);
+        let t = s.sensor_s;
+        let (mut change, mut alerts) = (None, Vec::new());
+        match event {
+            Some(ThrustEvent::Payload(c))
+                if decider.worth_reporting(c.delta, c.rel_change, calibrated) =>
+            {
+                alerts.extend(c.payload().and_then(|pc| detector.payload(t, &pc)));
+                change = Some(c);
+            }
+            Some(ThrustEvent::Loss { thrust_change, .. }) => {
+                alerts.push(detector.thrust_loss(t, thrust_change));
+            }
+            _ => {}
+        }
+        let landing = self.mass_with_drag(seg);
+        if block_closed && landing.is_some() && calibrated {
+            alerts.extend(detector.evaluate(t, landing));
+        }
+        (change.is_some() || !alerts.is_empty()).then_some(ThrustDecision {
+            change,
+            alerts,
+            landing,
+        })
+    }
+
+    /// The mass LAND NOW decides on after a payload the thrust channel
+    /// decided: its [`Self::mass_now`] fused by inverse variance with the
+    /// drag channel's segment `drag` where that segment holds only data
+    /// after the step; None before a payload and during a thrust loss.
+    pub fn mass_with_drag(&self, drag: Option<&Segment>) -> Option<MassEstimate> {
+        let thrust = self.mass_now()?;
+        let at = self.anchor?.at_s;
+        match drag
+            .filter(|d| d.t_start_s >= at - 1e-9)
+            .and_then(|d| d.mass)
+        {
+            Some(d) => fuse(&[thrust, d]),
+            None => Some(thrust),
+        }
     }
 }
 
@@ -213,5 +288,24 @@ pub fn split_drag_at(tracker: &mut SegmentTracker, masses: &MassMap, t_s: f64) -
     match tracker.split(i) {
         Ok(()) => DragSplit::Done(Some(closed)),
         Err(_) => DragSplit::Done(None),
+    }
+}
+
+/// Splits the drag segment at the change at `*at_s` the thrust channel
+/// decided, once a closed block starts after it ([`split_drag_at`]): the
+/// segment before it closed into `history`, `*at_s` cleared.
+pub fn split_pending(
+    at_s: &mut Option<f64>,
+    tracker: &mut SegmentTracker,
+    masses: &MassMap,
+    history: &mut History,
+) {
+    if let Some(at) = *at_s
+        && let DragSplit::Done(closed) = split_drag_at(tracker, masses, at)
+    {
+        *at_s = None;
+        if let Some(c) = closed {
+            history.split(c);
+        }
     }
 }
