@@ -147,8 +147,16 @@ impl Driver {
         });
         if self.pipeline.is_none() || off {
             let history = self.pipeline.take();
-            let pc = self.cfg.pipeline.clone();
-            match Pipeline::new(pc, s.period_s, self.axes(), self.laws.clone()) {
+            let built = if s.vertical.is_some() {
+                let pc = self.cfg.pipeline.with_thrust_channel();
+                let thrust = pc.thrust;
+                Pipeline::new(pc, s.period_s, self.axes(), self.laws.clone())
+                    .and_then(|p| p.with_thrust(thrust))
+            } else {
+                let pc = self.cfg.pipeline.clone();
+                Pipeline::new(pc, s.period_s, self.axes(), self.laws.clone())
+            };
+            match built {
                 Ok(mut p) => {
                     if let Some(h) = history {
                         // a new IMU rate, the same vehicle: keep what it flew
@@ -167,14 +175,14 @@ impl Driver {
         for (slot, &i) in axes.iter_mut().zip(&self.axes) {
             *slot = s.axes[i];
         }
-        let n = self.axes();
+        let mapped = FlightSample { axes, ..*s };
         let Some(p) = self.pipeline.as_mut() else {
             return;
         };
         if s.new_segment && !off {
             p.break_segment();
         }
-        if let Some(out) = p.push(s.sensor_s, &axes[..n]) {
+        if let Some(out) = p.push_sample(&mapped) {
             self.events.push(Event::Output(Box::new(out)));
         }
     }

@@ -12,7 +12,7 @@ pub use crate::ingest::{
     Ingest, Ingested, LogRange, LogStats, ReaderConfig, SampleCounters, read_log,
 };
 use crate::logs::{LogFormat, RecordStats};
-use crate::pipeline::{Output, Pipeline};
+use crate::pipeline::{Channel, Output, Pipeline};
 use crate::sample::Input;
 use serde::{Serialize, Serializer};
 use std::collections::BTreeMap;
@@ -124,6 +124,11 @@ pub struct MethodSummary {
     /// Per axis the pipeline ran that has no ratio in `ratio`: why.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub no_ratio: BTreeMap<String, String>,
+    /// The thrust channel only: its current level against the segment's
+    /// start, `m / m_start`, and its sd (a relative track, with or without
+    /// a calibration).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relative_mass: Option<[f64; 2]>,
     /// What a reader must know before using this method's numbers (the
     /// reference methods that are biased by design), else absent.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -162,6 +167,8 @@ pub struct ChangeSummary {
     pub statistic: f64,
     /// The threshold of the configured false-alarm rate.
     pub threshold: f64,
+    /// Which channel decided it: `drag`, `thrust` or `both`.
+    pub channel: Channel,
 }
 
 /// What became of one file of a replay (interface.md's `status`).
@@ -484,7 +491,25 @@ fn method_summaries(p: &Pipeline, axes: &[&str]) -> BTreeMap<String, MethodSumma
                 mass_sd_kg: fused.map(|m| m.sd()),
                 ratio,
                 no_ratio,
+                relative_mass: None,
                 caveat: caveat(method),
+            },
+        );
+    }
+    if let Some(t) = p.thrust() {
+        let mass = t.mass_now();
+        out.insert(
+            "thrust".to_string(),
+            MethodSummary {
+                mass_kg: mass.map(|m| m.mass),
+                mass_sd_kg: mass.map(|m| m.sd()),
+                ratio: BTreeMap::new(),
+                no_ratio: BTreeMap::new(),
+                relative_mass: t
+                    .last()
+                    .and_then(|o| o.level_mass)
+                    .map(|g| [g.mean, g.sd()]),
+                caveat: None,
             },
         );
     }
@@ -533,7 +558,11 @@ fn change_summaries(p: &Pipeline, to_log: f64) -> Vec<ChangeSummary> {
             delta_sd_kg: c.delta.map(|d| d.sd()),
             ratio_change: c.rel_change.mean,
             statistic: c.stat,
-            threshold: p.threshold(),
+            threshold: match c.channel {
+                Channel::Thrust => p.thrust().map_or(f64::NAN, |t| t.threshold()),
+                _ => p.threshold(),
+            },
+            channel: c.channel,
         })
         .collect()
 }
