@@ -141,7 +141,9 @@ impl Capture {
                 .filter_map(|seg| segment_ratio(&seg[axis].view(), period, &cfg.iv))
                 .filter(|e| crate::model::is_ratio_estimate(e.mean))
                 .collect();
-            let certain = estimates.iter().any(|e| e.sd() <= cfg.max_rel_sd * e.mean.abs());
+            let certain = estimates
+                .iter()
+                .any(|e| e.sd() <= cfg.max_rel_sd * e.mean.abs());
             let kept: Vec<Gaussian> = estimates
                 .iter()
                 .filter(|e| !certain || e.sd() <= cfg.max_rel_sd * e.mean.abs())
