@@ -9,8 +9,10 @@ use crate::gate::{Gate, GateConfig, Gated, Rejects};
 use crate::logs::tlog::TlogReader;
 use crate::logs::{LogFormat, RecordStats, SNIFF_BYTES, dataflash, ulog};
 use crate::mavlink::decode::{DecodeCounters, Decoder, DecoderConfig, Event, VehicleId};
+use crate::mavlink::decode_thrust::thrust_event;
 use crate::mavlink::dialect::MavMessage;
 use crate::sample::{Control, FlightSample, Input};
+use crate::vertical_hold::{VerticalHold, VerticalStats};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{self, Read};
@@ -95,6 +97,8 @@ pub struct Ingest {
     pub rate_out_of_range: u64,
     /// IMU samples outside the replayed range ([`ReaderConfig::range`]).
     pub outside_range: u64,
+    /// The thrust channel's inputs, held for the flight samples.
+    pub vertical: VerticalHold,
     armed: bool,
     ever_armed: bool,
     t0_us: Option<u64>,
@@ -110,6 +114,7 @@ impl Ingest {
             used: 0,
             rate_out_of_range: 0,
             outside_range: 0,
+            vertical: VerticalHold::default(),
             armed: false,
             ever_armed: false,
             t0_us: None,
@@ -118,6 +123,11 @@ impl Ingest {
 
     /// One message from `(system, component)` at the caller's time `t_s`.
     pub fn push(&mut self, t_s: f64, system: u8, component: u8, msg: &MavMessage) -> Ingested {
+        if self.decoder.system_id() == Some(system) {
+            if let Some(ev) = thrust_event(msg) {
+                self.apply(t_s, ev);
+            }
+        }
         match self.decoder.decode(system, component, msg) {
             Some(ev) => match self.apply(t_s, ev) {
                 Ingested::Armed { armed, disarmed } => match self.decoder.vehicle() {
@@ -152,11 +162,34 @@ impl Ingest {
                 self.gate.set_reference(roll, pitch);
                 Ingested::Other
             }
+            Event::Motors(m) => {
+                self.vertical.motors(t_s, &m);
+                Ingested::Other
+            }
+            Event::Demand(d) => {
+                self.vertical.demand(t_s, d);
+                Ingested::Other
+            }
+            Event::Battery(b) => {
+                self.vertical.battery(t_s, b);
+                Ingested::Other
+            }
+            Event::Param(p, v) => {
+                self.vertical.param(p, v);
+                Ingested::Other
+            }
+            Event::HoverThrust(h) => {
+                self.vertical.hover_thrust(h);
+                Ingested::Other
+            }
             Event::Imu(_) if self.cfg.range.is_some_and(|r| !r.contains(t_s)) => {
                 self.outside_range += 1;
                 Ingested::Imu
             }
             Event::Imu(s) => {
+                if self.armed {
+                    self.vertical.observe_armed(t_s);
+                }
                 let t0 = *self.t0_us.get_or_insert(s.t_us);
                 if s.t_us < t0 {
                     self.t0_us = Some(s.t_us);
@@ -185,7 +218,7 @@ impl Ingest {
                             axes,
                             new_segment,
                             fill,
-                            vertical: None,
+                            vertical: self.vertical.at(t_s, -s.accel[2]),
                         })
                     }
                     None => {
@@ -229,6 +262,8 @@ pub struct LogStats {
     pub span_us: Option<(u64, u64)>,
     /// The autopilot reported itself armed at some point.
     pub ever_armed: bool,
+    /// The thrust channel's inputs read.
+    pub vertical: VerticalStats,
 }
 
 /// The sample counters of interface.md's `samples`, the one type a replay
@@ -325,6 +360,7 @@ impl<F: FnMut(Input)> Feed<'_, F> {
             imu_rate_hz: i.gate.period_s().map(|p| 1.0 / p),
             span_us,
             ever_armed: i.ever_armed,
+            vertical: i.vertical.stats(),
         }
     }
 }

@@ -40,4 +40,6 @@ pub mod settings;
 pub mod signal;
 pub mod sim;
 pub mod thrust_curve;
+pub mod thrust_inputs;
 pub mod units;
+pub mod vertical_hold;

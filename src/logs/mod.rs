@@ -6,6 +6,7 @@
 pub mod dataflash;
 pub mod format;
 pub mod simulated;
+pub mod simulated_vertical;
 pub mod tlog;
 pub mod ulog;
 pub mod window;

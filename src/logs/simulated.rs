@@ -10,8 +10,12 @@
 //! | HEARTBEAT 1 Hz (armed) | vehicle_status `arming_state`, vehicle_land_detected `landed`, 1 Hz | EV 10 / 11 and ARM at arming and disarming, MODE at start |
 //! | RAW_IMU (milli-g, mrad/s) at the IMU rate | sensor_combined (m/s^2, rad/s) | IMU (m/s^2, rad/s), instance 0 |
 //! | RC_CHANNELS 50 Hz | input_rc `values`, manual_control_setpoint sticks, vehicle_attitude_setpoint `q_d` | RCIN `C1..C14`, ATT `DesRoll`, `DesPitch` (deg) |
+//!
+//! and, where the flight has a vertical channel, its messages as
+//! [`crate::logs::simulated_vertical`] writes them.
 
 use crate::logs::dataflash::writer::DataFlashWriter;
+use crate::logs::simulated_vertical as vertical;
 use crate::logs::tlog::TlogWriter;
 use crate::logs::ulog::writer::{FieldOrder, Fields, UlogWriter};
 use crate::mavlink::dialect::{MavMessage, RAW_IMU_DATA, RC_CHANNELS_DATA};
@@ -113,6 +117,10 @@ pub fn write_ulog_in_order<W: Write>(
     let rc = log.subscribe("input_rc", 0)?;
     let manual = log.subscribe("manual_control_setpoint", 0)?;
     let att_sp = log.subscribe("vehicle_attitude_setpoint", 0)?;
+    let thrust = match &flight.vertical {
+        Some(v) => Some(vertical::ulog_begin(&mut log, &opts.curve, v.motor_count)?),
+        None => None,
+    };
     let mut armed_at = 0u64;
     for (t_us, msg) in flight_messages(scenario, flight, opts) {
         let boot = BOOT_OFFSET_US + t_us;
@@ -195,7 +203,11 @@ pub fn write_ulog_in_order<W: Write>(
                     .zeros(2);
                 log.data(att_sp, &p.0)?;
             }
-            _ => {}
+            m => {
+                if let Some(t) = &thrust {
+                    vertical::ulog_record(&mut log, t, &m, boot)?;
+                }
+            }
         }
     }
     log.finish()?;
@@ -250,6 +262,9 @@ pub fn write_dataflash<W: Write>(
         "QffffffffB",
         "TimeUS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw,AEKF",
     )?;
+    if flight.vertical.is_some() {
+        vertical::dataflash_begin(&mut log)?;
+    }
     let mut armed = false;
     let mut started = false;
     // the vehicle's attitude, deg, from the ATTITUDE message before each RC one
@@ -325,7 +340,7 @@ pub fn write_dataflash<W: Write>(
                     .u8(1);
                 log.write(ATT, &p.0)?;
             }
-            _ => {}
+            m => vertical::dataflash_record(&mut log, &m, boot)?,
         }
     }
     log.finish()?;

@@ -12,6 +12,7 @@
 use super::dialect::{MavAutopilot, MavLandedState, MavMessage, MavModeFlag, MavType};
 pub use crate::config::{ImuSource, ReferenceFamily, ReferenceSource};
 use crate::gate::ImuSample;
+use crate::thrust_inputs::{Battery, Demand, MotorOutputs, ThrustParam};
 use serde::Serialize;
 
 use crate::units::{G0, roll_pitch_of_quat, stick_of_pwm};
@@ -53,6 +54,16 @@ pub enum Event {
     Armed(bool),
     /// The autopilot says it is on the ground (true) or in the air (false).
     Landed(bool),
+    /// Output channels (motor PWMs or fractions): the thrust channel.
+    Motors(MotorOutputs),
+    /// A collective thrust demand.
+    Demand(Demand),
+    /// A battery reading.
+    Battery(Battery),
+    /// A parameter of the thrust curve or the motor outputs.
+    Param(ThrustParam, f64),
+    /// PX4's hover thrust estimate, 0..1 (a cross-check).
+    HoverThrust(f64),
 }
 
 /// Counters of what the decoder dropped.

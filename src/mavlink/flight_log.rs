@@ -3,7 +3,8 @@
 //! HEARTBEAT at 1 Hz (disarmed on the ground for a few seconds, then
 //! armed, disarmed again after landing), RAW_IMU at the sample rate in
 //! ArduPilot units (milli-g, milli-rad/s) on FRD axes with the sensor's own
-//! boot time, ATTITUDE and RC_CHANNELS at 50 Hz (channel 1 the roll stick,
+//! boot time (and, where the flight has a vertical channel, its messages:
+//! [`super::flight_log_vertical`]), ATTITUDE and RC_CHANNELS at 50 Hz (channel 1 the roll stick,
 //! channel 2 the pitch stick, 1500 +- 500 us for +-45 degrees). On the
 //! ground the IMU reads its biases and gravity, so that the gate can
 //! estimate the biases as in the paper.
@@ -12,7 +13,11 @@ use super::dialect::{
     ATTITUDE_DATA, HEARTBEAT_DATA, MavAutopilot, MavMessage, MavModeFlag, MavState, MavType,
     RAW_IMU_DATA, RC_CHANNELS_DATA,
 };
+use super::flight_log_vertical::{
+    BATTERY_RATE_HZ, SERVO_RATE_HZ, battery_messages, param_messages, servo_outputs,
+};
 use crate::sim::{Flight, Scenario};
+use crate::thrust_curve::ThrustCurve;
 use ::mavlink::MavlinkVersion;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -37,6 +42,9 @@ pub struct LogOptions {
     pub version: MavlinkVersion,
     /// Vehicle system id.
     pub system_id: u8,
+    /// The thrust curve whose parameters a flight with a vertical channel
+    /// reports (PARAM_VALUE; [`super::flight_log_vertical`]).
+    pub curve: ThrustCurve,
 }
 
 impl Default for LogOptions {
@@ -46,6 +54,7 @@ impl Default for LogOptions {
             rc_rate_hz: 50.0,
             version: MavlinkVersion::V2,
             system_id: 1,
+            curve: ThrustCurve::ARDUPILOT_DEFAULT,
         }
     }
 }
@@ -94,6 +103,10 @@ pub fn flight_messages<'a>(
     let total = ground + n + ground;
     let rc_every = ((1.0 / opts.rc_rate_hz) / ts).round().max(1.0) as usize;
     let hb_every = (1.0 / ts).round().max(1.0) as usize;
+    let every = |hz: f64| ((1.0 / hz) / ts).round().max(1.0) as usize;
+    let (servo_every, battery_every) = (every(SERVO_RATE_HZ), every(BATTERY_RATE_HZ));
+    let vertical = flight.vertical.as_ref();
+    let curve = opts.curve;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scenario.seed ^ 0x005E_ED0F_6E0D);
     let noise = Normal::new(0.0, 0.01).expect("valid sd");
     (0..total).flat_map(move |k| {
@@ -104,11 +117,17 @@ pub fn flight_messages<'a>(
         if k % hb_every == 0 {
             out.push((t_us, heartbeat(flying)));
         }
+        if let Some(v) = vertical.filter(|_| k == 0) {
+            out.extend(param_messages(&curve, v.motor_count).map(|m| (t_us, m)));
+        }
         // FRD: roll axis is (gyro x, -accel y), pitch axis (gyro y, +accel x)
         let (mut gyro, mut acc) = ([0.0; 3], [0.0, 0.0, -G0]);
         if flying {
             gyro[0] = flight.roll.gyro[i];
             acc[1] = -flight.roll.accel[i];
+            if let Some(f) = vertical.and_then(|v| v.specific_force.get(i)) {
+                acc[2] = -f;
+            }
             if let Some(p) = &flight.pitch {
                 gyro[1] = p.gyro[i];
                 acc[0] = p.accel[i];
@@ -123,6 +142,16 @@ pub fn flight_messages<'a>(
                 };
             acc[1] = -scenario.accel_bias + noise.sample(&mut rng);
             acc[0] = noise.sample(&mut rng);
+        }
+        // the motors and battery before the IMU sample of the same instant
+        if let Some(v) = vertical {
+            if k % servo_every == 0 {
+                let boot_us = (BOOT_OFFSET_US + t_us) as u32;
+                out.push((t_us, servo_outputs(v, flying.then_some(i), boot_us)));
+            }
+            if k % battery_every == 0 {
+                out.extend(battery_messages(v, i).map(|m| (t_us, m)));
+            }
         }
         out.push((
             t_us,

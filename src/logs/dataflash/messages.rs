@@ -37,6 +37,8 @@ enum Role {
     Arm(Field),
     Rc([Field; 2]),
     Attitude([Field; 2]),
+    /// A thrust-channel message ([`super::thrust`]).
+    Thrust(super::thrust::ThrustRole),
     /// A message read whose format lacks a field needed.
     Missing,
 }
@@ -114,7 +116,7 @@ impl DataFlashDecoder {
                 (|| Some(Role::Attitude([get(f, "DesRoll")?, get(f, "DesPitch")?])))()
                     .or(Some(Role::Missing))
             }
-            _ => None,
+            _ => super::thrust::role(f).map(Role::Thrust),
         };
         self.roles[usize::from(f.type_id)] = role;
     }
@@ -188,6 +190,7 @@ impl DataFlashDecoder {
                 roll: v(&r)?.to_radians(),
                 pitch: v(&q)?.to_radians(),
             }),
+            Role::Thrust(r) => super::thrust::event(&r, p).map_err(|_| Missing)?,
             Role::Missing => return Err(Missing),
         })
     }

@@ -6,6 +6,7 @@ pub mod format;
 pub mod header;
 pub mod messages;
 pub mod reader;
+pub mod thrust;
 pub mod writer;
 
 pub use header::{FMT_LEN, FMT_TYPE, HEAD1, HEAD2};

@@ -4,6 +4,7 @@
 
 pub mod layout;
 pub mod reader;
+pub mod thrust_topics;
 pub mod topics;
 pub mod writer;
 
@@ -49,6 +50,11 @@ pub fn read_events<R: Read>(
             } => {
                 if let Some(ev) = decoder.decode(msg_id, payload, t_us) {
                     on_event(t_us.saturating_sub(start), ev);
+                }
+            }
+            Item::Parameter { name, value } => {
+                if let Some(ev) = thrust_topics::parameter(&name, value) {
+                    on_event(reader.last_us.saturating_sub(start), ev);
                 }
             }
             Item::Dropout { .. } => {}

@@ -68,6 +68,14 @@ pub enum Item<'a> {
         /// Its timestamp, us since boot (0 when the format has none).
         t_us: u64,
     },
+    /// A parameter (a `P` record: the header's values, or a change in
+    /// flight) of a numeric type.
+    Parameter {
+        /// Its name.
+        name: String,
+        /// Its value.
+        value: f64,
+    },
     /// The logger lost data for this long.
     Dropout {
         /// ms.
@@ -88,6 +96,21 @@ fn known_type(t: u8) -> bool {
 /// bytes (known types may be larger: a hardfault log in an `M` record).
 fn corrupt_header(size: usize, ty: u8) -> bool {
     ty == 0 || size == 0 || (size > MAX_RECORD && !known_type(ty))
+}
+
+/// The name and value of a `P` record's payload (key length, `type name`,
+/// value), for the numeric types PX4 uses (float, int32_t).
+fn parameter(p: &[u8]) -> Option<(String, f64)> {
+    let key_len = usize::from(*p.first()?);
+    let key = std::str::from_utf8(p.get(1..1 + key_len)?).ok()?;
+    let (ty, name) = key.split_once(' ')?;
+    let v: [u8; 4] = p.get(1 + key_len..5 + key_len)?.try_into().ok()?;
+    let value = match ty {
+        "float" => f64::from(f32::from_le_bytes(v)),
+        "int32_t" => f64::from(i32::from_le_bytes(v)),
+        _ => return None,
+    };
+    Some((name.to_string(), value))
 }
 
 /// A streaming ULog reader.
@@ -330,6 +353,14 @@ impl<R: Read> UlogReader<R> {
                         payload,
                         t_us,
                     }));
+                }
+                b'P' if size > 1 => {
+                    let param = parameter(&d[payload_at..payload_at + size]);
+                    self.win.consume(3 + size);
+                    if let Some((name, value)) = param {
+                        return Ok(Some(Item::Parameter { name, value }));
+                    }
+                    continue;
                 }
                 b'O' if size >= 2 => {
                     let ms = u16::from_le_bytes([d[3], d[4]]);

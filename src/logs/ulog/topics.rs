@@ -63,6 +63,8 @@ enum Role {
     RcPwm([FieldRef; 2]),
     Pair([FieldRef; 2]),
     Quaternion([FieldRef; 4]),
+    /// A thrust-channel topic ([`super::thrust_topics`]).
+    Thrust(super::thrust_topics::ThrustRole),
     /// A topic read whose format lacks a field needed.
     Missing,
 }
@@ -195,6 +197,7 @@ impl UlogDecoder {
                     .map(Role::Pair)
                     .or(Some(Role::Missing))
             }
+            _ if first => super::thrust_topics::role(&sub.name, l).map(Role::Thrust),
             _ => None,
         };
         let topic = match &role {
@@ -314,6 +317,7 @@ impl UlogDecoder {
                     roll_pitch_of_quat([g(&q[0])?, g(&q[1])?, g(&q[2])?, g(&q[3])?]);
                 Some(Event::Reference { roll, pitch })
             }
+            Role::Thrust(r) => super::thrust_topics::event(&r, p).map_err(|_| Missing)?,
             Role::Missing => return Err(Missing),
         })
     }

@@ -118,11 +118,22 @@ impl<W: Write> UlogWriter<W> {
 
     /// An info record: `key` is typed (`char[N] sys_name`), `value` its bytes.
     pub fn info(&mut self, key: &str, value: &[u8]) -> io::Result<()> {
-        let len = u8::try_from(key.len()).map_err(|_| invalid(format!("info key {key}")))?;
+        self.keyed(b'I', key, value)
+    }
+
+    /// A parameter record: `key` is typed (`float THR_MDL_FAC`, `int32_t
+    /// PWM_MAIN_MIN`), `value` its bytes.
+    pub fn parameter(&mut self, key: &str, value: &[u8]) -> io::Result<()> {
+        self.keyed(b'P', key, value)
+    }
+
+    /// A record of a typed key and its value's bytes (info, parameter).
+    fn keyed(&mut self, ty: u8, key: &str, value: &[u8]) -> io::Result<()> {
+        let len = u8::try_from(key.len()).map_err(|_| invalid(format!("key {key}")))?;
         let mut p = vec![len];
         p.extend_from_slice(key.as_bytes());
         p.extend_from_slice(value);
-        self.record(b'I', &p)
+        self.record(ty, &p)
     }
 
     /// A format definition (`name:type field;...`), written in the
