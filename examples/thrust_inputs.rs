@@ -25,9 +25,9 @@ fn main() -> anyhow::Result<()> {
     c.input.min_rate_hz = 20.0;
     let cfg = settings::reader(&c);
     println!(
-        "| file | thrust source | battery | motors | PWM range us (from) | curve expo, spin | flight samples | with vertical | stale | armed IMU samples with a command | mean command | PX4 hover estimate |"
+        "| file | thrust source | battery | motors | PWM range us (from) | curve expo, spin | flight samples | with vertical | stale | armed IMU samples with a command | records dropped (outputs, demand, battery) | mean command | PX4 hover estimate |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for path in files {
         let bytes = std::fs::read(&path)?;
         let st = read_log(&bytes[..], &cfg, |_| {})?;
@@ -74,7 +74,7 @@ fn row(path: &std::path::Path, st: &LogStats) -> String {
     };
     let opt = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.3}"));
     format!(
-        "| `{name}` | {source} | {} | {} | {range} | {:.2}, {:.2}..{:.2} | {flight} | {} ({share}) | {} | {armed} | {} | {} |",
+        "| `{name}` | {source} | {} | {} | {range} | {:.2}, {:.2}..{:.2} | {flight} | {} ({share}) | {} | {armed} | {}, {}, {} | {} | {} |",
         v.battery.map_or("none".to_string(), |b| json(&b)),
         v.motor_count.map_or("-".to_string(), |n| n.to_string()),
         v.curve.expo,
@@ -82,6 +82,9 @@ fn row(path: &std::path::Path, st: &LogStats) -> String {
         v.curve.spin_max,
         c.samples,
         c.stale + c.none,
+        c.bad_outputs,
+        c.bad_demand,
+        c.bad_battery,
         opt(v.mean_collective),
         opt(v.mean_hover_thrust),
     )

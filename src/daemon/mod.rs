@@ -8,7 +8,8 @@
 //! replay. The loop also publishes:
 //! HEARTBEAT at 1 Hz as an onboard controller, NAMED_VALUE_FLOAT (MASS,
 //! MASS_SD, DMASS, MASS_EKF) at 2 Hz, STATUSTEXT for every alert, and
-//! SET_MESSAGE_INTERVAL requests at start and after a link loss, checking
+//! SET_MESSAGE_INTERVAL requests at start and after a link loss (the
+//! thrust channel's streams and parameters too: [`thrust_streams`]), checking
 //! the COMMAND_ACK. A COMMAND_LONG MAV_CMD_USER_1 addressed to massest
 //! makes the coming flight a calibration flight. Nothing is sent before the
 //! vehicle has been heard (it gives the system id, and `udpin` cannot
@@ -24,6 +25,7 @@ mod report;
 mod session;
 pub mod signing;
 pub mod status;
+pub mod thrust_streams;
 pub mod udp;
 pub mod vehicle;
 

@@ -296,8 +296,12 @@ impl Session {
             (imu, d.imu_stream_hz),
             (RC_CHANNELS_DATA::ID, d.rc_stream_hz),
         ];
-        for (id, hz) in streams {
+        let thrust = super::thrust_streams::streams(v.px4);
+        for (id, hz) in streams.into_iter().chain(thrust) {
             let msg = encode::set_message_interval((v.system, v.component), id, 1e6 / hz);
+            self.publisher.send(v.system, &msg).await;
+        }
+        for msg in super::thrust_streams::param_requests((v.system, v.component)) {
             self.publisher.send(v.system, &msg).await;
         }
         self.status.stream_requests += 1;
