@@ -123,7 +123,12 @@ impl Ingest {
 
     /// One message from `(system, component)` at the caller's time `t_s`.
     pub fn push(&mut self, t_s: f64, system: u8, component: u8, msg: &MavMessage) -> Ingested {
-        if self.decoder.system_id() == Some(system) {
+        // the vehicle's autopilot only (once known): a companion's SYS_STATUS is not the battery
+        let autopilot = self
+            .decoder
+            .vehicle()
+            .is_none_or(|v| v.component == component);
+        if self.decoder.system_id() == Some(system) && autopilot {
             if let Some(ev) = thrust_event(msg) {
                 self.apply(t_s, ev);
             }

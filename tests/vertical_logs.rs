@@ -167,3 +167,26 @@ fn a_flight_without_a_vertical_channel_gives_none() {
     assert!(n > 1000);
     assert_eq!(st.vertical.counters.none, st.samples.used);
 }
+
+/// GIVEN a vehicle whose autopilot (component 1) and a companion computer
+/// (component 191) both send SYS_STATUS WHEN ingested THEN only the
+/// autopilot's is the battery.
+#[test]
+fn only_the_autopilots_battery_is_read() {
+    use massest::ingest::Ingest;
+    use massest::mavlink::dialect::{MavMessage, SYS_STATUS_DATA};
+    use massest::mavlink::flight_log::heartbeat;
+    let mut ingest = Ingest::new(settings::reader(&settings::defaults()));
+    let sys = |mv| {
+        MavMessage::SYS_STATUS(SYS_STATUS_DATA {
+            voltage_battery: mv,
+            current_battery: -1,
+            ..Default::default()
+        })
+    };
+    ingest.push(0.0, 1, 1, &heartbeat(true));
+    ingest.push(0.1, 1, 191, &sys(5000));
+    assert_eq!(ingest.vertical.counters.battery_records, 0);
+    ingest.push(0.2, 1, 1, &sys(16_000));
+    assert_eq!(ingest.vertical.counters.battery_records, 1);
+}
