@@ -6,6 +6,7 @@
 //! the first that streams. Reference: RC_CHANNELS (configurable channels
 //! and PWM range), MANUAL_CONTROL, ATTITUDE_TARGET or NAV_CONTROLLER_OUTPUT.
 //! Flight state: the autopilot's HEARTBEAT (armed) and EXTENDED_SYS_STATE.
+//! The thrust channel's messages are [`super::decode_thrust`]'s.
 //! Only the vehicle's system is used (configured, or learned from the first
 //! autopilot heartbeat); everything from other systems is counted and dropped.
 

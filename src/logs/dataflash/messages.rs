@@ -9,6 +9,7 @@
 //! | RCIN | `C<n>` PWM us of the roll and pitch channels | reference (RC family) |
 //! | ATT | `DesRoll`, `DesPitch` deg | reference (attitude family), rad |
 //! | MODE | `Mode`, `ModeNum` | counted only: the flight mode does not gate samples |
+//! | RCOU, CTUN, BAT, CURR, PARM | see [`super::thrust`] | the thrust channel's inputs |
 //!
 //! A message massest reads whose format lacks a field it needs (an IMU
 //! without `GyrY`, an RCIN without the configured channel, an IMU without

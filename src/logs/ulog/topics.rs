@@ -12,6 +12,7 @@
 //! | manual_control_setpoint | `roll`, `pitch` (v1.14 on) or `y`, `x` (before), -1..1 | reference (sticks) |
 //! | vehicle_attitude_setpoint | `q_d[0..4]`, else `roll_body`, `pitch_body` rad | reference (attitude) |
 //! | vehicle_rates_setpoint | `roll`, `pitch` rad/s | reference (rates) |
+//! | actuator_motors, actuator_outputs, actuator_controls_0, vehicle_thrust_setpoint, battery_status, hover_thrust_estimate | see [`super::thrust_topics`] | the thrust channel's inputs |
 //!
 //! Fields are found by name in the format the log itself defines, so any
 //! field order, padding, nesting and array a writer chose reads alike. A
