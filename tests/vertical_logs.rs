@@ -190,3 +190,36 @@ fn only_the_autopilots_battery_is_read() {
     ingest.push(0.2, 1, 1, &sys(16_000));
     assert_eq!(ingest.vertical.counters.battery_records, 1);
 }
+
+/// GIVEN a vertical channel without a battery reading WHEN written in all
+/// three formats and read back THEN the samples carry no voltage (no
+/// battery message is written, so none is made up).
+#[test]
+fn a_vertical_channel_without_a_battery_gives_no_voltage() {
+    let (s, mut f) = flight();
+    if let Some(v) = &mut f.vertical {
+        v.voltage_v.clear();
+        v.current_a.clear();
+    }
+    let opts = LogOptions::default();
+    type Writer = fn(&mut Vec<u8>, &Scenario, &Flight, &LogOptions) -> std::io::Result<f64>;
+    let writers: [(&str, Writer); 3] = [
+        ("tlog", |w, s, f, o| write_flight(w, s, f, o)),
+        ("ulog", |w, s, f, o| write_ulog(w, s, f, o)),
+        ("dataflash", |w, s, f, o| write_dataflash(w, s, f, o)),
+    ];
+    for (name, write) in writers {
+        let mut b = Vec::new();
+        let takeoff = write(&mut b, &s, &f, &opts).unwrap();
+        let (samples, st) = read_back(&b, takeoff, s.ts);
+        assert!(samples.len() > 3000, "{name}");
+        assert!(
+            samples
+                .iter()
+                .all(|(_, v)| v.voltage_v.is_none() && v.current_a.is_none()),
+            "{name}"
+        );
+        assert_eq!(st.vertical.battery, None, "{name}");
+        assert_eq!(st.vertical.counters.bad_battery, 0, "{name}");
+    }
+}

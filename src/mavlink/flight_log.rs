@@ -149,7 +149,8 @@ pub fn flight_messages<'a>(
                 let boot_us = (BOOT_OFFSET_US + t_us) as u32;
                 out.push((t_us, servo_outputs(v, flying.then_some(i), boot_us)));
             }
-            if k % battery_every == 0 {
+            // no battery messages for a series without a voltage
+            if k % battery_every == 0 && !v.voltage_v.is_empty() {
                 out.extend(battery_messages(v, i).map(|m| (t_us, m)));
             }
         }
