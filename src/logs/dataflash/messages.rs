@@ -9,6 +9,7 @@
 //! | RCIN | `C<n>` PWM us of the roll and pitch channels | reference (RC family) |
 //! | ATT | `DesRoll`, `DesPitch` deg | reference (attitude family), rad |
 //! | MODE | `Mode`, `ModeNum` | counted only: the flight mode does not gate samples |
+//! | RCOU, CTUN, BAT, CURR, PARM | see [`super::thrust`] | the thrust channel's inputs |
 //!
 //! A message massest reads whose format lacks a field it needs (an IMU
 //! without `GyrY`, an RCIN without the configured channel, an IMU without
@@ -37,6 +38,8 @@ enum Role {
     Arm(Field),
     Rc([Field; 2]),
     Attitude([Field; 2]),
+    /// A thrust-channel message ([`super::thrust`]).
+    Thrust(super::thrust::ThrustRole),
     /// A message read whose format lacks a field needed.
     Missing,
 }
@@ -114,7 +117,7 @@ impl DataFlashDecoder {
                 (|| Some(Role::Attitude([get(f, "DesRoll")?, get(f, "DesPitch")?])))()
                     .or(Some(Role::Missing))
             }
-            _ => None,
+            _ => super::thrust::role(f).map(Role::Thrust),
         };
         self.roles[usize::from(f.type_id)] = role;
     }
@@ -188,6 +191,7 @@ impl DataFlashDecoder {
                 roll: v(&r)?.to_radians(),
                 pitch: v(&q)?.to_radians(),
             }),
+            Role::Thrust(r) => super::thrust::event(&r, p).map_err(|_| Missing)?,
             Role::Missing => return Err(Missing),
         })
     }

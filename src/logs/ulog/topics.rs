@@ -12,6 +12,7 @@
 //! | manual_control_setpoint | `roll`, `pitch` (v1.14 on) or `y`, `x` (before), -1..1 | reference (sticks) |
 //! | vehicle_attitude_setpoint | `q_d[0..4]`, else `roll_body`, `pitch_body` rad | reference (attitude) |
 //! | vehicle_rates_setpoint | `roll`, `pitch` rad/s | reference (rates) |
+//! | actuator_motors, actuator_outputs, actuator_controls_0, vehicle_thrust_setpoint, battery_status, hover_thrust_estimate | see [`super::thrust_topics`] | the thrust channel's inputs |
 //!
 //! Fields are found by name in the format the log itself defines, so any
 //! field order, padding, nesting and array a writer chose reads alike. A
@@ -63,6 +64,8 @@ enum Role {
     RcPwm([FieldRef; 2]),
     Pair([FieldRef; 2]),
     Quaternion([FieldRef; 4]),
+    /// A thrust-channel topic ([`super::thrust_topics`]).
+    Thrust(super::thrust_topics::ThrustRole),
     /// A topic read whose format lacks a field needed.
     Missing,
 }
@@ -195,6 +198,7 @@ impl UlogDecoder {
                     .map(Role::Pair)
                     .or(Some(Role::Missing))
             }
+            _ if first => super::thrust_topics::role(&sub.name, l).map(Role::Thrust),
             _ => None,
         };
         let topic = match &role {
@@ -314,6 +318,7 @@ impl UlogDecoder {
                     roll_pitch_of_quat([g(&q[0])?, g(&q[1])?, g(&q[2])?, g(&q[3])?]);
                 Some(Event::Reference { roll, pitch })
             }
+            Role::Thrust(r) => super::thrust_topics::event(&r, p).map_err(|_| Missing)?,
             Role::Missing => return Err(Missing),
         })
     }
