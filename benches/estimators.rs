@@ -1,15 +1,19 @@
 //! Speed of the estimation core: EKF update per sample, the IV over a
 //! 55 s / 200 Hz dataset, a sliding-window re-solve (30 s, one axis), the
 //! segment estimator's per-sample and per-second work (one axis, a 90 s
-//! and a 600 s segment: the cap) and one simulated dataset. Results and
-//! machine in docs/results.md.
+//! and a 600 s segment: the cap), one simulated dataset, and the thrust
+//! channel's tracker over 60 s at 200 Hz (per sample: divide by 12000).
+//! Results and machine in docs/results.md.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use massest::estimate::ekf::{Ekf, EkfConfig};
 use massest::estimate::iv::{self, IvOptions};
 use massest::estimate::ls;
 use massest::estimate::segments::SegmentTracker;
-use massest::sample::{AxisSample, AxisSeries};
+use massest::estimate::thrust::{ThrustConfig, ThrustTracker};
+use massest::sample::{
+    AxisSample, AxisSeries, FlightSample, MAX_MOTORS, ThrustSource, VerticalSample,
+};
 use massest::sim::{Scenario, simulate};
 use std::hint::black_box;
 
@@ -100,5 +104,54 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(all, benches, segments);
+/// 60 s of a hovering quad's flight samples at 200 Hz, with a slow
+/// climb-like swing of the command and the specific force.
+fn vertical_flight() -> Vec<FlightSample> {
+    let axis = AxisSample {
+        gyro: 0.0,
+        accel: 0.0,
+        reference: 0.0,
+    };
+    (0..12_000)
+        .map(|k| {
+            let t = k as f64 * 0.005;
+            let swing = 0.05 * (0.4 * t).sin();
+            let mut motors = [0.0f32; MAX_MOTORS];
+            for (i, m) in motors.iter_mut().take(4).enumerate() {
+                *m = (0.5 + swing + 0.01 * ((t * 7.0 + i as f64).sin())) as f32;
+            }
+            FlightSample {
+                t_s: t,
+                sensor_s: t,
+                period_s: 0.005,
+                axes: [axis, axis],
+                new_segment: k == 0,
+                fill: None,
+                vertical: Some(VerticalSample {
+                    specific_force: 9.81 * (1.0 + 2.0 * swing) + 0.3 * (t * 900.0).sin(),
+                    motors,
+                    motor_count: 4,
+                    source: ThrustSource::Motors,
+                    voltage_v: Some(16.0 - 0.001 * t as f32),
+                    current_a: Some(5.0),
+                }),
+            }
+        })
+        .collect()
+}
+
+fn thrust(c: &mut Criterion) {
+    let mut g = c.benchmark_group("thrust");
+    let flight = vertical_flight();
+    g.sample_size(20);
+    g.bench_function("tracker_60s_200hz", |b| {
+        b.iter(|| {
+            let mut t = ThrustTracker::new(ThrustConfig::default()).expect("valid settings");
+            black_box(flight.iter().filter_map(|s| t.push(s)).count())
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(all, benches, segments, thrust);
 criterion_main!(all);

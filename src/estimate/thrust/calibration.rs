@@ -23,18 +23,10 @@ pub const MIN_EXPONENT_SD: f64 = 0.2;
 pub struct ThrustCalibration {
     /// The curve the command was read with.
     pub curve: ThrustCurve,
-    /// The curve's local slope learned.
-    pub beta: f64,
-    /// The voltage exponent learned.
-    pub voltage_exponent: f64,
-    /// Covariance of `(beta, voltage_exponent)`, row-major.
-    pub cov: [[f64; 2]; 2],
-    /// Mean `ln cbar` of the flight's blocks.
-    pub ln_share: f64,
-    /// Mean `ln(V / V_ref)`.
-    pub ln_voltage: f64,
-    /// Mean `ln f_z`.
-    pub ln_specific_force: f64,
+    /// The slope, voltage exponent and inflow learned, with their variances.
+    pub params: CurveParams,
+    /// The flight's mean point (`ln cbar`, `ln(V / V_ref)`, climb, `ln f_z`).
+    pub point: Point,
     /// Variance of the mean of `y` over the flight's blocks.
     pub mean_var: f64,
     /// The flight's known mass, kg.
@@ -70,25 +62,12 @@ impl ThrustCalibration {
         }
         Ok(Self {
             curve,
-            beta: params.beta,
-            voltage_exponent: params.exponent,
-            cov: params.cov,
-            ln_share: point.x1,
-            ln_voltage: point.x2,
-            ln_specific_force: point.z,
+            params: *params,
+            point: *point,
             mean_var,
             mass_kg,
             blocks,
         })
-    }
-
-    /// The mean point.
-    pub fn point(&self) -> Point {
-        Point {
-            x1: self.ln_share,
-            x2: self.ln_voltage,
-            z: self.ln_specific_force,
-        }
     }
 }
 
@@ -101,11 +80,13 @@ mod tests {
         let params = CurveParams {
             beta: 0.9,
             exponent: 1.2,
-            cov: [[1e-3, 0.0], [0.0, 1e-2]],
+            inflow: -0.02,
+            var: [1e-3, 1e-2, 1e-4],
         };
         let p = Point {
             x1: -1.0,
             x2: -0.05,
+            x3: 0.0,
             z: 2.28,
         };
         let c =
@@ -113,7 +94,7 @@ mod tests {
         let back: ThrustCalibration =
             serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
         assert_eq!(back, c);
-        assert_eq!(back.point(), p);
+        assert_eq!(back.point, p);
         assert!(
             ThrustCalibration::new(ThrustCurve::default(), &params, &p, 1e-5, f64::NAN, 300)
                 .is_err()

@@ -32,6 +32,9 @@ pub struct ThrustConfig {
     pub min_before: usize,
     /// Reference blocks before a candidate, at most, >= `min_before`.
     pub ref_blocks: usize,
+    /// The smallest step of `ln m` the change test on `y` decides, 0 to 0.2
+    /// (the model's own error on climbs is a few %).
+    pub min_change: f64,
     /// False alarms per flight hour of each change test, > 0.
     pub false_alarms_per_hour: f64,
     /// Floor of the blocks' residual sd of `y`, > 0.
@@ -56,9 +59,10 @@ impl Default for ThrustConfig {
             min_after: 2,
             min_before: 10,
             ref_blocks: 40,
+            min_change: 0.035,
             false_alarms_per_hour: 0.01,
             sd_floor: 0.004,
-            beta_prior_sd: 0.2,
+            beta_prior_sd: 0.1,
             exponent_prior_sd: 0.5,
         }
     }
@@ -75,7 +79,8 @@ impl ThrustConfig {
 
     /// Refuses a setting outside its range, naming it.
     pub fn validate(&self) -> Result<()> {
-        let checks: [(&str, bool); 12] = [
+        let checks: [(&str, bool); 13] = [
+            ("min_change", (0.0..=0.2).contains(&self.min_change)),
             ("block_s", (0.1..=5.0).contains(&self.block_s)),
             ("holdoff_s", (0.0..=60.0).contains(&self.holdoff_s)),
             ("max_body_rate", self.max_body_rate > 0.0),

@@ -117,6 +117,7 @@ pub fn scan_motors(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::estimate::thrust::config::ThrustConfig;
 
     #[test]
     fn a_motor_losing_40_percent_moves_its_share_and_explains_the_collective() {
@@ -133,12 +134,7 @@ mod tests {
             .map(|i| if i == 2 { s2.clone() } else { vec![0.0; 24] })
             .collect();
         let noise = [BlockNoise { sd: 0.01, rho: 0.0 }; 4];
-        let scan = ShiftScan {
-            window_blocks: 8,
-            min_after: 2,
-            min_before: 10,
-            ref_blocks: 40,
-        };
+        let scan = ShiftScan::plain(&ThrustConfig::default());
         let e = scan_motors(&scan, &series, &noise, 30.0).unwrap();
         // THEN the motor, the loss and the collective's step come out
         assert_eq!(e.motor, 2);

@@ -31,8 +31,8 @@
 //!
 //! - **The curve** (a wrong MOT_THST_EXPO or spin range): locally the true
 //!   `ln sum c` is linear in the assumed one with a slope `beta != 1`;
-//!   `beta` is learned from the flight's own climbs and descents (the
-//!   regression above, [`curve_fit`]), with a prior `1 +- 0.2`.
+//!   `beta` is learned from the command's steps on the flight's own climbs
+//!   and descents (block differences, [`curve_fit`]), prior `1 +- 0.1`.
 //! - **The voltage law** (`p`): learned in the same regression from the
 //!   sag under load and over the flight, prior `p0 +- 0.5`.
 //! - **Motor spread** (motors that differ): a constant factor in `alpha`
@@ -41,8 +41,11 @@
 //! - **Air density**: a factor of `T_max`, in `alpha`; it drifts slowly and
 //!   the change test compares the last seconds with the tens before.
 //! - **Inflow on climbs** (less thrust per command climbing, more
-//!   descending) and the vertical drag `d_z`: unmodelled, part of `e`; they
-//!   show as scatter and a slope error, which the residual scale carries.
+//!   descending) and the vertical drag `d_z`: a term `k w` in a climb rate
+//!   `w` integrated from `f_z` ([`curve_fit`]); what is left is part of `e`,
+//!   which the change test's measured contrasts carry ([`contrast`]), and
+//!   the test decides only steps above `min_change` (3.5 %), the size of
+//!   a climb's excursion.
 //! - **Vibration aliasing**: block means; the residual scale is measured,
 //!   not assumed.
 //! - **Motor lag** (20 to 50 ms): thrust follows the command late; at
@@ -53,20 +56,31 @@
 //!
 //! `e` is serially correlated (gusts, the controller's slow modes): the
 //! blocks' scale and their AR(1) coefficient are measured from the
-//! differences of consecutive blocks ([`noise`]), and every variance of a
-//! mean of blocks allows for the correlation.
+//! differences of consecutive blocks ([`noise`]), every variance of a
+//! mean of blocks in the track allows for the correlation, and the change
+//! test's variance is its own contrast's, measured on the past blocks.
 //!
 //! # The parts
 //!
 //! [`gate`] (which samples count) -> [`blocks`] (block means) ->
-//! [`curve_fit`] (`beta`, `p` and the levels) -> [`track`] (the relative
-//! mass per block with its sd) -> [`shift`] (the change test on `y`) and
+//! [`curve_fit`] (`beta`, `p`, `k` and the levels) -> [`track`] (the relative
+//! mass per block with its sd) -> [`shift`] (the change test on `y`, its
+//! scale from [`contrast`]) and
 //! [`imbalance`] (the motors' shares and their change test); [`tracker`]
 //! runs them on flight samples; [`calibration`] makes the track absolute.
+//!
+//! # Cost
+//!
+//! Per sample: the gate (a few comparisons and one curve evaluation per
+//! motor) and the block sums. Per block (2 a second): the fit (fixed-size
+//! sums), the scans over at most `ref_blocks + window_blocks` blocks per
+//! series (`y` and each motor) and the contrasts; measured in
+//! `benches/estimators.rs` (group `thrust`).
 
 pub mod blocks;
 pub mod calibration;
 pub mod config;
+pub mod contrast;
 pub mod curve_fit;
 pub mod gate;
 pub mod imbalance;

@@ -94,13 +94,22 @@ impl NoiseLearner {
             self.restart();
             return;
         }
-        let Some(prev) = self.last.replace(e) else {
+        let d = self.last.replace(e).map(|prev| e - prev);
+        self.push_difference(d);
+        self.last = Some(e);
+    }
+
+    /// Takes the next difference of consecutive blocks directly (None, or
+    /// a value not finite, breaks the chain): for a series whose level the
+    /// caller recomputes with parameters that move, the difference of two
+    /// blocks taken with the same parameters.
+    pub fn push_difference(&mut self, d: Option<f64>) {
+        let Some(d) = d.filter(|d| d.is_finite()) else {
+            self.last_d = None;
             return;
         };
-        let d = e - prev;
         if d * d > CLIP * CLIP * self.var_d {
-            self.restart();
-            self.last = Some(e);
+            self.last_d = None;
             return;
         }
         let keep = 1.0 - 1.0 / HORIZON;
@@ -111,6 +120,16 @@ impl NoiseLearner {
             self.cov_d += (d * pd - self.cov_d) / self.w_c;
         }
         self.last_d = Some(d);
+    }
+
+    /// The white scale of the differences, `s_w^2 = Var d / 2`, with no
+    /// correlation (the change test's model, which its measured contrasts
+    /// scale: [`super::contrast`]).
+    pub fn white(&self) -> BlockNoise {
+        BlockNoise {
+            sd: (0.5 * self.var_d).max(0.0).sqrt().max(self.floor),
+            rho: 0.0,
+        }
     }
 
     /// The scale and correlation now.

@@ -11,7 +11,16 @@
 //! ```
 //!
 //! (the two means' covariance, positive for `rho > 0`, is left out, which
-//! errs wide), and the scan takes the largest `T_j`. It is tested at every
+//! errs wide), and the scan takes the largest `T_j`. With a smallest
+//! change worth deciding `delta0` (the model's own error on climbs is a
+//! few %, and a payload worth a warning is more), the null is
+//! `|shift| <= delta0` and the statistic its GLR at the boundary,
+//!
+//! ```text
+//! T_j = max(|d_j| - delta0, 0)^2 / V_j
+//! ```
+//!
+//! (`delta0 = 0`: the plain test). It is tested at every
 //! block with `W = window_blocks - min_after + 1` candidates (and `k`
 //! series: the motors), so `3600 / block_s * W * k` tests an hour. The
 //! threshold is Bonferroni's over them: with `q = rate / (tests per hour)`,
@@ -24,6 +33,7 @@
 //! share their blocks (the rate measured on Gaussian blocks is in the
 //! tests).
 
+use super::config::ThrustConfig;
 use super::noise::BlockNoise;
 use crate::detect::normal_quantile;
 use crate::estimate::fuse::Gaussian;
@@ -39,9 +49,30 @@ pub struct ShiftScan {
     pub min_before: usize,
     /// Blocks before a candidate, at most.
     pub ref_blocks: usize,
+    /// The smallest shift worth deciding, `delta0` (module docs).
+    pub min_change: f64,
 }
 
 impl ShiftScan {
+    /// The scan of the settings `cfg`.
+    pub fn of(cfg: &ThrustConfig) -> Self {
+        Self {
+            window_blocks: cfg.window_blocks,
+            min_after: cfg.min_after,
+            min_before: cfg.min_before,
+            ref_blocks: cfg.ref_blocks,
+            min_change: cfg.min_change,
+        }
+    }
+
+    /// The scan of `cfg` without a smallest change (the motors' test).
+    pub fn plain(cfg: &ThrustConfig) -> Self {
+        Self {
+            min_change: 0.0,
+            ..Self::of(cfg)
+        }
+    }
+
     /// Candidate change times per scan.
     pub fn candidates(&self) -> usize {
         self.window_blocks.saturating_sub(self.min_after) + 1
@@ -59,6 +90,12 @@ impl ShiftScan {
     /// The most likely shift at the end of `y` (the current regime's
     /// latest blocks, oldest first); None when too few blocks.
     pub fn scan(&self, y: &[f64], noise: &BlockNoise) -> Option<Shift> {
+        self.scan_with(y, |a, b| noise.var_of_mean(a) + noise.var_of_mean(b))
+    }
+
+    /// [`Self::scan`] with the variance of the contrast of `a` blocks
+    /// after against `b` before given by `var(a, b)`.
+    pub fn scan_with(&self, y: &[f64], var: impl Fn(usize, usize) -> f64) -> Option<Shift> {
         let n = y.len();
         let mut prefix = Vec::with_capacity(n + 1);
         prefix.push(0.0);
@@ -76,9 +113,10 @@ impl ShiftScan {
             }
             let ma = (prefix[n] - prefix[j]) / after as f64;
             let mb = (prefix[j] - prefix[j - before]) / before as f64;
-            let var = noise.var_of_mean(after) + noise.var_of_mean(before);
+            let var = var(after, before);
             let d = ma - mb;
-            let stat = d * d / var;
+            let excess = (d.abs() - self.min_change).max(0.0);
+            let stat = excess * excess / var;
             if stat.is_finite() && best.as_ref().is_none_or(|b| stat > b.stat) {
                 best = Some(Shift {
                     after,
@@ -144,14 +182,10 @@ pub fn null_alarm_rate(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::estimate::thrust::config::ThrustConfig;
 
     fn scan() -> ShiftScan {
-        ShiftScan {
-            window_blocks: 8,
-            min_after: 2,
-            min_before: 10,
-            ref_blocks: 40,
-        }
+        ShiftScan::plain(&ThrustConfig::default())
     }
 
     #[test]

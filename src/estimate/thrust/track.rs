@@ -81,19 +81,22 @@ mod tests {
         let params = CurveParams {
             beta: 1.0,
             exponent: 1.0,
-            cov: [[0.01, 0.0], [0.0, 0.0]],
+            inflow: 0.0,
+            var: [0.01, 0.0, 0.0],
         };
         let mut r = Moments::default();
         for _ in 0..20 {
             r.add(Point {
                 x1: -1.0,
                 x2: 0.0,
+                x3: 0.0,
                 z: -1.0,
             });
         }
         let p = Point {
             x1: -1.0 + 1.1f64.ln(),
             x2: 0.0,
+            x3: 0.0,
             z: -1.0,
         };
         let noise = BlockNoise { sd: 0.02, rho: 0.0 };

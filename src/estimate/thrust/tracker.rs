@@ -17,7 +17,8 @@
 use super::blocks::{Block, BlockBuilder};
 use super::calibration::{MIN_BETA_SD, MIN_EXPONENT_SD, ThrustCalibration};
 use super::config::ThrustConfig;
-use super::curve_fit::{CurveFit, CurveParams, Moments, Point};
+use super::contrast::ContrastNoise;
+use super::curve_fit::{CLIMB_TAU_S, CurveFit, CurveParams, INFLOW_PRIOR_SD, Moments, Point};
 use super::gate::{GateCounts, ThrustGate};
 use super::imbalance::{ThrustLossEvidence, deviations, rms, scan_motors};
 use super::noise::{BlockNoise, NoiseLearner};
@@ -31,6 +32,9 @@ use std::collections::VecDeque;
 
 /// The prior of the blocks' noise of `y`: 2 % per block, AR(1) 0.3.
 const Y_NOISE_PRIOR: BlockNoise = BlockNoise { sd: 0.02, rho: 0.3 };
+/// Time constant of the slow mean of the specific force the climb rate
+/// is taken about, s.
+const F_REF_TAU_S: f64 = 60.0;
 /// The prior of a motor's deviation noise.
 const MOTOR_NOISE_PRIOR: BlockNoise = BlockNoise { sd: 0.02, rho: 0.3 };
 
@@ -130,18 +134,18 @@ pub struct ThrustTracker {
     reference: Option<Moments>,
     before_change: Option<Moments>,
     last_ln_v: f64,
+    last_learned: Option<Entry>,
+    climb: f64,
+    f_ref: Option<f64>,
+    contrast: ContrastNoise,
+    learned: VecDeque<Point>,
 }
 
 impl ThrustTracker {
     /// A tracker with the settings `cfg` (validated).
     pub fn new(cfg: ThrustConfig) -> Result<Self> {
         cfg.validate()?;
-        let scan = ShiftScan {
-            window_blocks: cfg.window_blocks,
-            min_after: cfg.min_after,
-            min_before: cfg.min_before,
-            ref_blocks: cfg.ref_blocks,
-        };
+        let scan = ShiftScan::of(&cfg);
         let beta = Gaussian::new(1.0, cfg.beta_prior_sd.powi(2));
         let p = Gaussian::new(cfg.curve.voltage_exponent, cfg.exponent_prior_sd.powi(2));
         Ok(Self {
@@ -161,6 +165,11 @@ impl ThrustTracker {
             reference: None,
             before_change: None,
             last_ln_v: 0.0,
+            last_learned: None,
+            climb: 0.0,
+            f_ref: None,
+            contrast: ContrastNoise::new(&scan),
+            learned: VecDeque::with_capacity(cfg.ref_blocks + cfg.window_blocks + 1),
             cfg,
         })
     }
@@ -173,13 +182,15 @@ impl ThrustTracker {
             ..cfg
         };
         let mut t = Self::new(cfg)?;
+        let p = &cal.params;
         t.fit = CurveFit::new(
-            Gaussian::new(cal.beta, cal.cov[0][0].max(MIN_BETA_SD.powi(2))),
-            Gaussian::new(
-                cal.voltage_exponent,
-                cal.cov[1][1].max(MIN_EXPONENT_SD.powi(2)),
-            ),
-        );
+            Gaussian::new(p.beta, p.var[0].max(MIN_BETA_SD.powi(2))),
+            Gaussian::new(p.exponent, p.var[1].max(MIN_EXPONENT_SD.powi(2))),
+        )
+        .with_inflow_prior(Gaussian::new(
+            p.inflow,
+            p.var[2].max(INFLOW_PRIOR_SD.powi(2) / 4.0),
+        ));
         t.calibration = Some(cal);
         Ok(t)
     }
@@ -239,18 +250,29 @@ impl ThrustTracker {
         self.imb_start = self.next_index;
         self.reference = None;
         self.before_change = None;
-        self.y_noise.restart();
+        self.last_learned = None;
+        self.climb = 0.0;
+        self.f_ref = None;
+        self.learned.clear();
         self.motor_noise.iter_mut().for_each(NoiseLearner::restart);
     }
 
+    /// The block's point; the climb rate is a leaky integral of the
+    /// specific force about its slow mean ([`super::curve_fit`]).
     fn point_of(&mut self, b: &Block) -> Point {
         if let Some(v) = b.voltage_v {
             self.last_ln_v = (v / self.cfg.curve.voltage_ref_v).ln();
         }
+        let dt = self.cfg.block_s;
+        let f = b.specific_force;
+        let f_ref = *self.f_ref.get_or_insert(f);
+        self.climb = self.climb * (-dt / CLIMB_TAU_S).exp() + (f - f_ref) * dt;
+        self.f_ref = Some(f_ref + (f - f_ref) * dt / F_REF_TAU_S);
         Point {
             x1: b.share.ln(),
             x2: self.last_ln_v,
-            z: b.specific_force.ln(),
+            x3: self.climb,
+            z: f.ln(),
         }
     }
 
@@ -281,7 +303,7 @@ impl ThrustTracker {
 
         let noise = self.y_noise.noise();
         let params = self.fit.params(&noise);
-        let (scan, change) = self.scan_y(&params, &noise);
+        let (scan, change) = self.scan_y(&params);
         let imbalance = self.scan_imbalance(n);
         let imbalance_change = imbalance.is_some_and(|e| e.decided());
         if let Some(e) = imbalance.filter(|e| e.decided()) {
@@ -304,7 +326,7 @@ impl ThrustTracker {
                 &params,
                 &level.mean(),
                 noise.var_of_mean(level.count()),
-                &cal.point(),
+                &cal.point,
                 cal.mean_var,
             );
             let m = cal.mass_kg * g.mean.exp();
@@ -347,15 +369,34 @@ impl ThrustTracker {
 
     /// Learns the blocks before index `end` not yet learned.
     fn learn_until(&mut self, end: u64) {
-        let params = self.fit.params(&self.y_noise.noise());
+        let noise = self.y_noise.noise();
+        let white = self.y_noise.white();
+        let params = self.fit.params(&noise);
         let from = self.next_learn;
         for e in self
             .recent
             .iter()
             .filter(|e| e.index >= from && e.index < end)
         {
+            // the difference of two blocks with the same parameters: a
+            // level recomputed with a moving slope would add its drift
+            let d = self
+                .last_learned
+                .filter(|l| l.index + 1 == e.index)
+                .map(|l| params.y(&e.point) - params.y(&l.point));
+            if d.is_none() {
+                self.fit.break_chain();
+            }
             self.fit.add(e.point);
-            self.y_noise.push(params.y(&e.point));
+            self.learned.push_back(e.point);
+            if self.learned.len() > self.cfg.ref_blocks + self.cfg.window_blocks {
+                self.learned.pop_front();
+            }
+            let ys: Vec<f64> = self.learned.iter().map(|p| params.y(p)).collect();
+            self.contrast
+                .push(&ys, |a, b| white.var_of_mean(a) + white.var_of_mean(b));
+            self.y_noise.push_difference(d);
+            self.last_learned = Some(*e);
             if let Some(d) = e.dev {
                 for (l, v) in self.motor_noise.iter_mut().zip(&d[..e.motors]) {
                     l.push(*v);
@@ -365,18 +406,18 @@ impl ThrustTracker {
         self.next_learn = self.next_learn.max(end.min(self.next_index));
     }
 
-    fn scan_y(
-        &mut self,
-        params: &CurveParams,
-        noise: &BlockNoise,
-    ) -> (Option<ChangeScan>, Option<ThrustChange>) {
+    /// The change test on `y` (its variance: [`super::contrast`]); a
+    /// decided change closes the regime.
+    fn scan_y(&mut self, params: &CurveParams) -> (Option<ChangeScan>, Option<ThrustChange>) {
         let y: Vec<f64> = self
             .recent
             .iter()
             .filter(|e| e.index >= self.y_start)
             .map(|e| params.y(&e.point))
             .collect();
-        let Some(shift) = self.scan.scan(&y, noise) else {
+        let (contrast, white) = (&self.contrast, self.y_noise.white());
+        let var = |a, b| (white.var_of_mean(a) + white.var_of_mean(b)) * contrast.scale(a);
+        let Some(shift) = self.scan.scan_with(&y, var) else {
             return (None, None);
         };
         let scan = ChangeScan {
@@ -402,7 +443,8 @@ impl ThrustTracker {
         self.fit.new_regime();
         self.y_start = j;
         self.next_learn = j;
-        self.y_noise.restart();
+        self.last_learned = None;
+        self.learned.clear();
         let change = ThrustChange {
             at_s,
             block: j,
@@ -436,9 +478,8 @@ impl ThrustTracker {
             .iter()
             .map(NoiseLearner::noise)
             .collect();
-        let threshold = self
-            .scan
-            .threshold(self.cfg.false_alarms_per_hour, self.cfg.block_s, n);
-        scan_motors(&self.scan, &series, &noise, threshold)
+        let motors = ShiftScan::plain(&self.cfg);
+        let threshold = motors.threshold(self.cfg.false_alarms_per_hour, self.cfg.block_s, n);
+        scan_motors(&motors, &series, &noise, threshold)
     }
 }
