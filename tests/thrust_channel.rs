@@ -337,6 +337,24 @@ fn a_motor_losing_40_percent_is_told_from_a_payload_by_the_imbalance() {
         let e = imb.imbalance.unwrap();
         assert!(imb.block.end_s - 45.0 <= 2.0, "{seed}: {}", imb.block.end_s);
         assert_eq!(e.motor, 0, "{seed}");
+        // and 3 s later the evidence says motor 0 lost about 40 %, which
+        // explains the step in y
+        let later = outs
+            .iter()
+            .find(|o| o.block.end_s >= imb.block.end_s + 3.0)
+            .unwrap();
+        let since = later.imbalance_since.unwrap();
+        let dy = later.since_change.expect("a change in y");
+        eprintln!(
+            "loss seed {seed}: L {:.3} explains {:.3}, y moved {:.3}",
+            since.loss_fraction, since.explained_log_change, dy.mean
+        );
+        assert_eq!(since.motor, 0);
+        assert!((since.loss_fraction - 0.4).abs() < 0.1, "{since:?}");
+        assert!(
+            (since.explained_log_change - dy.mean).abs() < 0.06,
+            "{since:?} {dy:?}"
+        );
         // and the same flight with a +17 % payload instead moves no motor's share
         let mut p = Flight::calm(seed);
         p.payload = Some((0.17 * MASS, 45.0));

@@ -100,18 +100,23 @@ pub fn scan_motors(
         .filter_map(|(i, (s, nz))| scan.scan(s, nz).map(|sh| (i, sh)))
         .max_by(|a, b| a.1.stat.total_cmp(&b.1.stat));
     let (motor, sh) = best?;
-    let nf = n as f64;
-    let ln_g = sh.delta.mean * nf / (nf - 1.0);
-    let g = ln_g.exp();
-    Some(ThrustLossEvidence {
+    Some(evidence(motor, n, &sh, threshold))
+}
+
+/// The evidence of motor `motor`'s step `shift` among `n` motors: the
+/// loss and the collective's step it explains (module docs).
+pub fn evidence(motor: usize, n: usize, shift: &Shift, threshold: f64) -> ThrustLossEvidence {
+    let nf = n.max(2) as f64;
+    let g = (shift.delta.mean * nf / (nf - 1.0)).exp();
+    ThrustLossEvidence {
         motor,
-        shift: sh.delta,
-        after: sh.after,
-        stat: sh.stat,
+        shift: shift.delta,
+        after: shift.after,
+        stat: shift.stat,
         threshold,
         loss_fraction: 1.0 - 1.0 / g,
         explained_log_change: ((nf - 1.0 + g) / nf).ln(),
-    })
+    }
 }
 
 #[cfg(test)]

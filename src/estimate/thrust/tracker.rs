@@ -20,7 +20,7 @@ use super::config::ThrustConfig;
 use super::contrast::ContrastNoise;
 use super::curve_fit::{CLIMB_TAU_S, CurveFit, CurveParams, INFLOW_PRIOR_SD, Moments, Point};
 use super::gate::{GateCounts, ThrustGate};
-use super::imbalance::{ThrustLossEvidence, deviations, rms, scan_motors};
+use super::imbalance::{ThrustLossEvidence, deviations, evidence, rms, scan_motors};
 use super::noise::{BlockNoise, NoiseLearner};
 use super::shift::{Shift, ShiftScan};
 use super::track::{block_ratio, level_ratio, log_ratio, ratio_of_log};
@@ -102,6 +102,11 @@ pub struct ThrustOutput {
     pub imbalance: Option<ThrustLossEvidence>,
     /// An imbalance change decided at this block.
     pub imbalance_change: bool,
+    /// The last decided imbalance change, refined as its regime grows:
+    /// each motor's mean share since against before, the motor that moved
+    /// most (its loss and the step in `y` it explains, to set beside
+    /// `since_change`).
+    pub imbalance_since: Option<ThrustLossEvidence>,
 }
 
 /// One block as the scans keep it.
@@ -131,6 +136,7 @@ pub struct ThrustTracker {
     next_learn: u64,
     y_start: u64,
     imb_start: u64,
+    imb_before: Option<([f64; MAX_MOTORS], usize)>,
     reference: Option<Moments>,
     before_change: Option<Moments>,
     last_ln_v: f64,
@@ -162,6 +168,7 @@ impl ThrustTracker {
             next_learn: 0,
             y_start: 0,
             imb_start: 0,
+            imb_before: None,
             reference: None,
             before_change: None,
             last_ln_v: 0.0,
@@ -248,6 +255,7 @@ impl ThrustTracker {
         self.recent.clear();
         self.y_start = self.next_index;
         self.imb_start = self.next_index;
+        self.imb_before = None;
         self.reference = None;
         self.before_change = None;
         self.last_learned = None;
@@ -307,9 +315,15 @@ impl ThrustTracker {
         let imbalance = self.scan_imbalance(n);
         let imbalance_change = imbalance.is_some_and(|e| e.decided());
         if let Some(e) = imbalance.filter(|e| e.decided()) {
-            self.imb_start = index + 1 - e.after as u64;
+            let j = index + 1 - e.after as u64;
+            let from = j
+                .saturating_sub(self.cfg.ref_blocks as u64)
+                .max(self.imb_start);
+            self.imb_before = self.mean_deviations(from, j, n);
+            self.imb_start = j;
             self.motor_noise.iter_mut().for_each(NoiseLearner::restart);
         }
+        let imbalance_since = self.imbalance_since(n);
         let level = self.level();
         let reference = self.reference.unwrap_or(*self.fit.current());
         let has_ref = reference.count() > 0;
@@ -350,6 +364,7 @@ impl ThrustTracker {
             imbalance_rms: dev.map(|d| rms(&d, n)),
             imbalance,
             imbalance_change,
+            imbalance_since,
         })
     }
 
@@ -453,6 +468,47 @@ impl ThrustTracker {
             threshold: self.y_threshold,
         };
         (Some(scan), Some(change))
+    }
+
+    /// Each motor's mean deviation over the blocks `from..to` of `n`
+    /// motors, and how many blocks.
+    fn mean_deviations(&self, from: u64, to: u64, n: usize) -> Option<([f64; MAX_MOTORS], usize)> {
+        let mut sum = [0.0; MAX_MOTORS];
+        let mut count = 0usize;
+        let blocks = self
+            .recent
+            .iter()
+            .filter(|e| e.index >= from && e.index < to && e.motors == n);
+        for d in blocks.filter_map(|e| e.dev) {
+            sum.iter_mut().zip(&d).for_each(|(s, v)| *s += v);
+            count += 1;
+        }
+        (count > 0).then(|| (sum.map(|s| s / count as f64), count))
+    }
+
+    fn imbalance_since(&self, n: usize) -> Option<ThrustLossEvidence> {
+        let (before, nb) = self.imb_before?;
+        let (after, na) = self.mean_deviations(self.imb_start, self.next_index, n)?;
+        let motor = (0..n.min(MAX_MOTORS)).max_by(|&a, &b| {
+            (after[a] - before[a])
+                .abs()
+                .total_cmp(&(after[b] - before[b]).abs())
+        })?;
+        let noise = self.motor_noise[motor].noise();
+        let d = after[motor] - before[motor];
+        let var = noise.var_of_mean(na) + noise.var_of_mean(nb);
+        let shift = Shift {
+            after: na,
+            before: nb,
+            delta: Gaussian::new(d, var),
+            stat: d * d / var,
+        };
+        let threshold = ShiftScan::plain(&self.cfg).threshold(
+            self.cfg.false_alarms_per_hour,
+            self.cfg.block_s,
+            n,
+        );
+        Some(evidence(motor, n, &shift, threshold))
     }
 
     fn scan_imbalance(&self, n: usize) -> Option<ThrustLossEvidence> {
