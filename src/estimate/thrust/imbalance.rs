@@ -100,23 +100,29 @@ pub fn scan_motors(
         .filter_map(|(i, (s, nz))| scan.scan(s, nz).map(|sh| (i, sh)))
         .max_by(|a, b| a.1.stat.total_cmp(&b.1.stat));
     let (motor, sh) = best?;
-    let nf = n as f64;
-    let ln_g = sh.delta.mean * nf / (nf - 1.0);
-    let g = ln_g.exp();
-    Some(ThrustLossEvidence {
+    Some(evidence(motor, n, &sh, threshold))
+}
+
+/// The evidence of motor `motor`'s step `shift` among `n` motors: the
+/// loss and the collective's step it explains (module docs).
+pub fn evidence(motor: usize, n: usize, shift: &Shift, threshold: f64) -> ThrustLossEvidence {
+    let nf = n.max(2) as f64;
+    let g = (shift.delta.mean * nf / (nf - 1.0)).exp();
+    ThrustLossEvidence {
         motor,
-        shift: sh.delta,
-        after: sh.after,
-        stat: sh.stat,
+        shift: shift.delta,
+        after: shift.after,
+        stat: shift.stat,
         threshold,
         loss_fraction: 1.0 - 1.0 / g,
         explained_log_change: ((nf - 1.0 + g) / nf).ln(),
-    })
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::estimate::thrust::config::ThrustConfig;
 
     #[test]
     fn a_motor_losing_40_percent_moves_its_share_and_explains_the_collective() {
@@ -133,12 +139,7 @@ mod tests {
             .map(|i| if i == 2 { s2.clone() } else { vec![0.0; 24] })
             .collect();
         let noise = [BlockNoise { sd: 0.01, rho: 0.0 }; 4];
-        let scan = ShiftScan {
-            window_blocks: 8,
-            min_after: 2,
-            min_before: 10,
-            ref_blocks: 40,
-        };
+        let scan = ShiftScan::plain(&ThrustConfig::default());
         let e = scan_motors(&scan, &series, &noise, 30.0).unwrap();
         // THEN the motor, the loss and the collective's step come out
         assert_eq!(e.motor, 2);
