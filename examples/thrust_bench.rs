@@ -80,6 +80,7 @@ fn fly(s: &Scenario, cal: &Calibration) -> Flown {
     let mut cfg = settings::defaults();
     cfg.alerts.max_mass_kg = LIMIT;
     cfg.alerts.payload_step_kg = 0.04;
+    cfg.estimator.thrust_channel = true;
     let mut d = Driver::new(settings::driver(&cfg), Some(cal));
     let mut alerts = Vec::new();
     for x in simulate(s).samples() {

@@ -296,6 +296,10 @@ pub struct EstimatorConfig {
     pub max_segment_s: f64,
     /// s.
     pub hac_s: f64,
+    /// The thrust channel beside the drag channel where the vehicle
+    /// streams motor outputs (off by default: docs/thrust.md).
+    #[serde(default)]
+    pub thrust_channel: bool,
 }
 
 /// The whole configuration.

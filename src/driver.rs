@@ -147,7 +147,7 @@ impl Driver {
         });
         if self.pipeline.is_none() || off {
             let history = self.pipeline.take();
-            let built = if s.vertical.is_some() {
+            let built = if s.vertical.is_some() && self.cfg.pipeline.thrust_enabled {
                 let pc = self.cfg.pipeline.with_thrust_channel();
                 let thrust = pc.thrust;
                 Pipeline::new(pc, s.period_s, self.axes(), self.laws.clone())

@@ -50,6 +50,7 @@ pub fn pipeline(cfg: &Config) -> PipelineConfig {
         ekf_q_a: e.ekf_q_a,
         detector: detector(cfg),
         thrust: ThrustConfig::default(),
+        thrust_enabled: e.thrust_channel,
     }
 }
 

@@ -36,6 +36,8 @@ pub struct PipelineConfig {
     /// The thrust channel, where the samples carry the vertical channel
     /// (its false-alarm rate is set by [`Self::with_thrust_channel`]).
     pub thrust: ThrustConfig,
+    /// Whether the thrust channel runs where the samples carry it.
+    pub thrust_enabled: bool,
 }
 
 impl PipelineConfig {

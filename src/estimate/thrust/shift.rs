@@ -130,6 +130,41 @@ impl ShiftScan {
     }
 }
 
+/// Where inside a decided shift's after part the step is: the scan
+/// decides on at least `min_after` blocks after the change, so right after
+/// a step its after part may still hold blocks of the old level. Among the
+/// splits `a = 1..=after` the one with the smallest residual sum of squares
+/// of a two-level fit (the largest `(m_a - m_b)^2 a b / (a + b)`) places
+/// the step; it is sized there, with the variance `var(a, b)`. The
+/// decision's statistic is kept.
+pub fn relocate(
+    y: &[f64],
+    decided: Shift,
+    ref_blocks: usize,
+    var: impl Fn(usize, usize) -> f64,
+) -> Shift {
+    let n = y.len();
+    let mean = |lo: usize, hi: usize| y[lo..hi].iter().sum::<f64>() / (hi - lo) as f64;
+    let mut best = decided;
+    let mut best_fit = f64::NEG_INFINITY;
+    for a in 1..=decided.after.min(n.saturating_sub(1)) {
+        let j = n - a;
+        let b = j.min(ref_blocks.max(1));
+        let d = mean(j, n) - mean(j - b, j);
+        let fit = d * d * (a * b) as f64 / (a + b) as f64;
+        if fit.is_finite() && fit > best_fit {
+            best_fit = fit;
+            best = Shift {
+                after: a,
+                before: b,
+                delta: Gaussian::new(d, var(a, b)),
+                stat: decided.stat,
+            };
+        }
+    }
+    best
+}
+
 /// The most likely shift of a scan.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Shift {

@@ -22,7 +22,7 @@ use super::curve_fit::{CLIMB_TAU_S, CurveFit, CurveParams, INFLOW_PRIOR_SD, Mome
 use super::gate::{GateCounts, ThrustGate};
 use super::imbalance::{ThrustLossEvidence, deviations, evidence, rms, scan_motors};
 use super::noise::{BlockNoise, NoiseLearner};
-use super::shift::{Shift, ShiftScan};
+use super::shift::{Shift, ShiftScan, relocate};
 use super::track::{block_ratio, level_ratio, log_ratio, ratio_of_log};
 use crate::drag_law::MassEstimate;
 use crate::error::Result;
@@ -442,6 +442,7 @@ impl ThrustTracker {
         if shift.stat <= self.y_threshold {
             return (Some(scan), None);
         }
+        let shift = relocate(&y, shift, self.cfg.ref_blocks, var);
         let j = self.next_index - shift.after as u64;
         let at_s = self
             .recent
