@@ -298,7 +298,6 @@ pub struct EstimatorConfig {
     pub hac_s: f64,
     /// The thrust channel beside the drag channel where the vehicle
     /// streams motor outputs (off by default: docs/thrust.md).
-    #[serde(default)]
     pub thrust_channel: bool,
 }
 
