@@ -361,7 +361,24 @@ pub fn alarm_rate_per_hour(stat: f64, cfg: &ScanConfig, block_s: f64) -> f64 {
     (3600.0 / block_s) * TAIL_C * w.ln() * b * phi
 }
 
-/// The statistic threshold for `per_hour` false alarms per flight hour.
+/// How many times more often the whole pipeline's scan crosses a
+/// threshold on unchanged simulated flights than the Gaussian scan of
+/// [`alarm_rate_per_hour`] says: 10 payload warnings in 400 h of the
+/// null-rate benchmark (two 200 h runs, paper and mismatch vehicles, one
+/// and two axes; docs/results.md) against 0.01 per hour configured. The
+/// statistic's tail is heavier than the model's (a ratio that truly
+/// wanders on the mismatch vehicle, the noise scale's lock), so the
+/// threshold is set for the configured rate divided by this.
+pub const MEASURED_EXCESS: f64 = 2.5;
+
+/// The pipeline's threshold for `per_hour` payload warnings per flight
+/// hour: the Gaussian scan's for that rate over [`MEASURED_EXCESS`].
+pub fn pipeline_threshold(per_hour: f64, cfg: &ScanConfig, block_s: f64) -> f64 {
+    threshold_for_rate(per_hour / MEASURED_EXCESS, cfg, block_s)
+}
+
+/// The statistic threshold for `per_hour` false alarms per flight hour of
+/// the Gaussian scan ([`alarm_rate_per_hour`]).
 pub fn threshold_for_rate(per_hour: f64, cfg: &ScanConfig, block_s: f64) -> f64 {
     let (mut lo, mut hi) = (1.0f64, 400.0f64);
     for _ in 0..100 {

@@ -13,7 +13,7 @@
 
 use super::axis_track::{AxisTrack, TrackConfig};
 use super::blocks::InstrumentModel;
-use super::change::{AxisBlocks, CLEAN_STAT, Candidate, ScanConfig, scan, threshold_for_rate};
+use super::change::{AxisBlocks, CLEAN_STAT, Candidate, ScanConfig, pipeline_threshold, scan};
 use super::fuse::Gaussian;
 use super::ratio::RatioEstimate;
 use super::segment_solve::RunRatio;
@@ -129,7 +129,7 @@ impl SegmentTracker {
             min_before: MIN_BEFORE,
             robust_from: 0.0,
         };
-        let threshold = threshold_for_rate(cfg.false_alarms_per_hour, &scan, cfg.block_s);
+        let threshold = pipeline_threshold(cfg.false_alarms_per_hour, &scan, cfg.block_s);
         scan.robust_from = CLEAN_STAT.min(threshold);
         let tracks = (0..axes)
             .map(|_| AxisTrack::new(track.clone(), None, None))
