@@ -35,8 +35,8 @@
 
 use super::config::ThrustConfig;
 use super::noise::BlockNoise;
-use crate::detect::normal_quantile;
 use crate::estimate::fuse::Gaussian;
+use crate::signal::normal::normal_quantile;
 
 /// Which candidates are scanned.
 #[derive(Debug, Clone, Copy, PartialEq)]
