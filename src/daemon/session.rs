@@ -18,7 +18,6 @@ use super::vehicle::VehicleState;
 use crate::config::{Config, ImuSource, LandAction};
 use crate::detect::Severity;
 use crate::ingest::{Ingest, Ingested, SampleCounters};
-use crate::logs::RecordStats;
 use crate::logs::id_counts::IdCounts;
 use crate::mavlink::dialect::{
     HIGHRES_IMU_DATA, MavCmd, MavMessage, MavResult, RAW_IMU_DATA, RC_CHANNELS_DATA,
@@ -462,12 +461,10 @@ impl Session {
     /// The counters of every part into the status.
     fn refresh_status(&mut self) {
         let s = &mut self.status;
-        s.messages = RecordStats {
-            by_type: Default::default(),
-            read: 0,
-            missing_fields: self.ingest.decoder.counters.missing_fields,
-            ..std::mem::take(&mut s.messages)
-        };
+        // read and by_type anew from the frame counter, the rest as counted
+        s.messages.read = 0;
+        s.messages.by_type.clear();
+        s.messages.missing_fields = self.ingest.decoder.counters.missing_fields;
         self.frames.add_to(&mut s.messages);
         s.samples = SampleCounters {
             queue_drops: Some(self.handover.dropped()),

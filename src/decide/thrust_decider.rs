@@ -72,6 +72,17 @@ pub struct ThrustDecider {
     last: Option<ThrustOutput>,
 }
 
+/// What one thrust block decided, for the pipeline to record and publish.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThrustDecision {
+    /// A payload change worth reporting.
+    pub change: Option<Change>,
+    /// Its warning, a thrust-loss warning, LAND NOW.
+    pub alerts: Vec<Alert>,
+    /// The mass LAND NOW decided on ([`ThrustDecider::mass_with_drag`]).
+    pub landing: Option<MassEstimate>,
+}
+
 impl ThrustDecider {
     /// A decider on a tracker with settings `cfg`.
     pub fn new(cfg: ThrustConfig) -> Result<Self> {
@@ -99,24 +110,16 @@ impl ThrustDecider {
         self.loss = false;
     }
 
-    /// One flight sample; at a closed block, what was decided there.
-    /// `mass_before` is the drag channel's mass of the data before now,
-    /// asked only when a step was decided.
-    pub fn push(
+    /// What the closed block `o` decided: a step read as a loss of thrust
+    /// or a payload (module docs). `mass_before` is the drag channel's
+    /// mass of the data before now, asked only for a payload's size.
+    fn event(
         &mut self,
-        s: &FlightSample,
+        o: &ThrustOutput,
         mass_before: impl FnOnce() -> Option<MassEstimate>,
     ) -> Option<ThrustEvent> {
-        let o = self.tracker.push(s)?;
-        if s.new_segment {
-            self.new_flight();
-        }
-        if let (Some(a), Some(since)) = (self.anchor.as_mut(), o.since_change) {
-            a.step = since;
-        }
-        self.last = Some(o);
         let c = o.change?;
-        if let Some(motor) = thrust_loss(&o, &c) {
+        if let Some(motor) = thrust_loss(o, &c) {
             self.loss = true;
             self.anchor = None;
             let l = c.log_change;
@@ -171,21 +174,9 @@ impl ThrustDecider {
             var: m * m * (a.step.var + a.before.var / (a.before.mass * a.before.mass)),
         })
     }
-}
 
-/// What one thrust block decided, for the pipeline to record and publish.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ThrustDecision {
-    /// A payload change worth reporting.
-    pub change: Option<Change>,
-    /// Its warning, a thrust-loss warning, LAND NOW.
-    pub alerts: Vec<Alert>,
-    /// The mass LAND NOW decided on ([`ThrustDecider::mass_with_drag`]).
-    pub landing: Option<MassEstimate>,
-}
-
-impl ThrustDecider {
-    /// One flight sample and, at a closed block, its decisions: a payload
+    /// One flight sample and, when it closes a block, that block's
+    /// decisions: a payload
     /// worth reporting (`decider`'s test) warned of, a thrust loss said,
     /// and LAND NOW on [`Self::mass_with_drag`] (with a calibration) at
     /// every block once a payload was decided. `seg` is the drag
@@ -198,8 +189,14 @@ impl ThrustDecider {
         detector: &mut Detector,
         calibrated: bool,
     ) -> Option<ThrustDecision> {
-        let event = self.push(s, || seg.and_then(|c| c.mass));
-        let block_closed = self.last.is_some_and(|o| o.block.end_s == s.sensor_s);
+        let o = self.tracker.push(s)?;
+        // the last payload's step, refined as its regime grows (at a new
+        // step `since_change` is that step's, not the anchored one's)
+        if let (Some(a), Some(since), None) = (self.anchor.as_mut(), o.since_change, o.change) {
+            a.step = since;
+        }
+        self.last = Some(o);
+        let event = self.event(&o, || seg.and_then(|c| c.mass));
         let t = s.sensor_s;
         let (mut change, mut alerts) = (None, Vec::new());
         match event {
@@ -215,7 +212,7 @@ impl ThrustDecider {
             _ => {}
         }
         let landing = self.mass_with_drag(seg);
-        if block_closed && landing.is_some() && calibrated {
+        if landing.is_some() && calibrated {
             alerts.extend(detector.evaluate(t, landing));
         }
         (change.is_some() || !alerts.is_empty()).then_some(ThrustDecision {
@@ -277,8 +274,9 @@ pub fn split_drag_at(tracker: &mut SegmentTracker, masses: &MassMap, t_s: f64) -
     if i == 0 {
         return DragSplit::Done(None);
     }
-    let axes = tracker.ratios().len();
-    let before: Vec<Option<RunRatio>> = (0..axes).map(|a| tracker.ratio_between(a, 0, i)).collect();
+    let before: Vec<Option<RunRatio>> = (0..tracker.axes())
+        .map(|a| tracker.ratio_between(a, 0, i))
+        .collect();
     let closed = Segment {
         t_start_s: tracker.block_start_s(0).unwrap_or(t_s),
         t_end_s: tracker.block_start_s(i).unwrap_or(t_s),

@@ -239,6 +239,12 @@ impl SegmentTracker {
     }
 
     /// The IV ratio per axis over the current segment.
+    /// Axes tracked.
+    pub fn axes(&self) -> usize {
+        self.axes.len()
+    }
+
+    /// The ratio of every axis over the whole segment.
     pub fn ratios(&self) -> Vec<Option<RunRatio>> {
         let n = self.blocks();
         (0..self.axes.len())
