@@ -152,78 +152,6 @@ fn tri_row<const N: usize, const K: usize>(g: &mut [f64], c: &[f64; K]) {
     }
 }
 
-/// `(alpha . p_b, beta . p_b)` for every block's packed Gram matrix `p_b`,
-/// each bit for bit what [`crate::signal::solve::dot`] gives (the same
-/// four lanes, the same order of additions).
-///
-/// One block at a time, the two products were a chain of dependent adds
-/// (87 % of a second's work on a 600-block segment, bound by the adds'
-/// latency); [`LANES`] blocks side by side give the adds independent
-/// chains to overlap.
-pub fn block_dots(
-    alpha: &[f64; PACKED],
-    beta: &[f64; PACKED],
-    blocks: &[BlockSums],
-) -> (Vec<f64>, Vec<f64>) {
-    let mut h = Vec::with_capacity(blocks.len());
-    let mut i = Vec::with_capacity(blocks.len());
-    let mut groups = blocks.chunks_exact(LANES);
-    for g in &mut groups {
-        let (hs, is) = dots_of::<LANES>(alpha, beta, g.try_into().expect("LANES blocks"));
-        h.extend_from_slice(&hs);
-        i.extend_from_slice(&is);
-    }
-    for b in groups.remainder() {
-        let (hs, is) = dots_of::<1>(
-            alpha,
-            beta,
-            std::slice::from_ref(b).try_into().expect("one"),
-        );
-        h.push(hs[0]);
-        i.push(is[0]);
-    }
-    (h, i)
-}
-
-/// Blocks whose dot products [`block_dots`] interleaves.
-const LANES: usize = 2;
-
-#[inline(always)]
-fn dots_of<const N: usize>(
-    alpha: &[f64; PACKED],
-    beta: &[f64; PACKED],
-    g: &[BlockSums; N],
-) -> ([f64; N], [f64; N]) {
-    const FULL: usize = PACKED / 4 * 4;
-    let mut acc_h = [[0.0f64; 4]; N];
-    let mut acc_i = [[0.0f64; 4]; N];
-    for c in 0..FULL / 4 {
-        let (a4, b4): (&[f64; 4], &[f64; 4]) = (
-            alpha[4 * c..4 * c + 4].try_into().expect("four"),
-            beta[4 * c..4 * c + 4].try_into().expect("four"),
-        );
-        for n in 0..N {
-            let p4: &[f64; 4] = g[n].gram[4 * c..4 * c + 4].try_into().expect("four");
-            for k in 0..4 {
-                acc_h[n][k] += a4[k] * p4[k];
-                acc_i[n][k] += b4[k] * p4[k];
-            }
-        }
-    }
-    let mut h = [0.0; N];
-    let mut i = [0.0; N];
-    for n in 0..N {
-        let p = &g[n].gram;
-        let tail = |w: &[f64; PACKED]| -> f64 {
-            w[FULL..].iter().zip(&p[FULL..]).map(|(x, y)| x * y).sum()
-        };
-        let (a, b) = (&acc_h[n], &acc_i[n]);
-        h[n] = a[0] + a[1] + a[2] + a[3] + tail(alpha);
-        i[n] = b[0] + b[1] + b[2] + b[3] + tail(beta);
-    }
-    (h, i)
-}
-
 /// The orthonormal basis filters of [`crate::signal::obf`], one sample at
 /// a time (the same arithmetic as [`crate::signal::obf::basis_signals`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -590,39 +518,6 @@ mod tests {
         };
         assert_eq!(bits(&fixed), bits(&any));
         assert_eq!(DEFAULT_K, crate::estimate::iv::default_basis().len() + 1);
-    }
-
-    /// GIVEN blocks of arbitrary sums WHEN their products are taken side
-    /// by side THEN each is bit for bit the plain dot product.
-    #[test]
-    fn block_dots_are_the_plain_dot_products() {
-        use crate::signal::solve::dot;
-        let mut x = 0.3f64;
-        let mut next = || {
-            x = (x * 3.9 * (1.0 - x)).clamp(1e-6, 1.0 - 1e-6);
-            (x - 0.5) * 1e3
-        };
-        let (mut alpha, mut beta) = ([0.0; PACKED], [0.0; PACKED]);
-        for k in 0..PACKED {
-            alpha[k] = next();
-            beta[k] = next() * 1e-4;
-        }
-        for n in [0, 1, 2, 5, 8] {
-            let blocks: Vec<BlockSums> = (0..n)
-                .map(|_| {
-                    let mut b = BlockSums::default();
-                    for g in b.gram.iter_mut() {
-                        *g = next();
-                    }
-                    b
-                })
-                .collect();
-            let (h, i) = block_dots(&alpha, &beta, &blocks);
-            for (k, b) in blocks.iter().enumerate() {
-                assert_eq!(h[k].to_bits(), dot(&alpha, b.packed()).to_bits());
-                assert_eq!(i[k].to_bits(), dot(&beta, b.packed()).to_bits());
-            }
-        }
     }
 
     #[test]

@@ -28,9 +28,8 @@
 //!
 //! Both block-based estimates carry the small-sample factor `B / (B - 1)`.
 
-use super::blocks::{
-    BlockSums, CONST_IDX, IC_IDX, PACKED, X_IDX, Y_IDX, Z_IDX, block_dots, packed,
-};
+use super::block_dots::block_dots;
+use super::blocks::{BlockSums, CONST_IDX, IC_IDX, PACKED, X_IDX, Y_IDX, Z_IDX, packed};
 use crate::error::{EstimateError, Result};
 use crate::model::{LateralModel, psi_to_theta};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -295,10 +294,11 @@ pub fn ratio_over_total(
         }
     }
     // one read of each block for both products
-    let (influence, information) = block_dots(&alpha, &beta, blocks);
+    let (influence, information) = block_dots(&alpha, &beta, blocks, total);
     let small = nb as f64 / (nb as f64 - 1.0);
-    let var_sandwich = small * influence.iter().map(|h| h * h).sum::<f64>();
-    let var_empirical = small * bartlett(&influence, opts.hac_lags);
+    let (squares, hac) = hac_sums(&influence, opts.hac_lags);
+    let var_sandwich = small * squares;
+    let var_empirical = small * hac;
     let white_info = fit
         .white_cov_psi
         .try_inverse()
@@ -338,6 +338,37 @@ pub fn bartlett(h: &[f64], lags: usize) -> f64 {
         v += 2.0 * wl * cross;
     }
     v.max(0.0)
+}
+
+/// Lags [`hac_sums`] takes in one pass (more go lag by lag).
+const HAC_PASS_LAGS: usize = 16;
+
+/// `(sum_b h_b^2, bartlett(h, lags))`, bit for bit, in one pass over `h`:
+/// every lag's products added in the same order into its own sum. Lag by
+/// lag, each sum was a chain of dependent adds as long as the segment
+/// (eleven of 600 on the cap); side by side the chains overlap.
+pub fn hac_sums(h: &[f64], lags: usize) -> (f64, f64) {
+    let n = h.len();
+    let m = lags.min(n.saturating_sub(1));
+    if m > HAC_PASS_LAGS {
+        let squares = h.iter().map(|x| x * x).sum();
+        return (squares, bartlett(h, lags));
+    }
+    // the start of `Iterator::sum` for floats
+    let mut sums = [-0.0f64; HAC_PASS_LAGS + 1];
+    let sums = &mut sums[..=m];
+    for (b, x) in h.iter().enumerate() {
+        let ahead = &h[b..(b + m + 1).min(n)];
+        for (s, y) in sums.iter_mut().zip(ahead) {
+            *s += x * y;
+        }
+    }
+    let mut v = sums[0];
+    for (l, cross) in sums.iter().enumerate().skip(1) {
+        let wl = 1.0 - l as f64 / (lags as f64 + 1.0);
+        v += 2.0 * wl * cross;
+    }
+    (sums[0], v.max(0.0))
 }
 
 /// The LS ratio over a run of blocks (eq. 10/11 on the LS covariance).
@@ -436,6 +467,32 @@ mod tests {
         );
         let infl: f64 = r.influence.iter().sum();
         assert!(infl.abs() < 1e-9 * r.a, "influences sum to {infl}");
+    }
+
+    /// GIVEN influences of several lengths WHEN their sums of squares and
+    /// Bartlett sums are taken in one pass THEN they are bit for bit the
+    /// separate sums, for lags within and past the one-pass limit.
+    #[test]
+    fn one_pass_hac_sums_are_the_separate_sums() {
+        let mut x = 0.37f64;
+        for n in [2, 3, 11, 12, 40, 601] {
+            let h: Vec<f64> = (0..n)
+                .map(|_| {
+                    x = (x * 3.9 * (1.0 - x)).clamp(1e-6, 1.0 - 1e-6);
+                    (x - 0.5) * 1e-3
+                })
+                .collect();
+            for lags in [0, 1, 4, 10, 16, 17, 30] {
+                let (squares, hac) = hac_sums(&h, lags);
+                let plain: f64 = h.iter().map(|v| v * v).sum();
+                assert_eq!(squares.to_bits(), plain.to_bits(), "n {n} lags {lags}");
+                assert_eq!(
+                    hac.to_bits(),
+                    bartlett(&h, lags).to_bits(),
+                    "n {n} lags {lags}"
+                );
+            }
+        }
     }
 
     #[test]
