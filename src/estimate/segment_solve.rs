@@ -340,27 +340,38 @@ pub fn bartlett(h: &[f64], lags: usize) -> f64 {
     v.max(0.0)
 }
 
-/// Lags [`hac_sums`] takes in one pass (more go lag by lag).
-const HAC_PASS_LAGS: usize = 16;
+/// Lags [`hac_sums`] sums side by side.
+const LAG_GROUP: usize = 4;
 
-/// `(sum_b h_b^2, bartlett(h, lags))`, bit for bit, in one pass over `h`:
-/// every lag's products added in the same order into its own sum. Lag by
-/// lag, each sum was a chain of dependent adds as long as the segment
-/// (eleven of 600 on the cap); side by side the chains overlap.
+/// `(sum_b h_b^2, bartlett(h, lags))`, bit for bit: every lag's products
+/// added in the same order (increasing `b`, from the start of
+/// `Iterator::sum`) into its own sum, four lags side by side over one pass
+/// of `h`. Lag by lag, each sum was a chain of dependent adds as long as
+/// the segment (eleven of 600 on the cap), waiting on each other.
 pub fn hac_sums(h: &[f64], lags: usize) -> (f64, f64) {
     let n = h.len();
     let m = lags.min(n.saturating_sub(1));
-    if m > HAC_PASS_LAGS {
-        let squares = h.iter().map(|x| x * x).sum();
-        return (squares, bartlett(h, lags));
-    }
-    // the start of `Iterator::sum` for floats
-    let mut sums = [-0.0f64; HAC_PASS_LAGS + 1];
-    let sums = &mut sums[..=m];
-    for (b, x) in h.iter().enumerate() {
-        let ahead = &h[b..(b + m + 1).min(n)];
-        for (s, y) in sums.iter_mut().zip(ahead) {
-            *s += x * y;
+    let mut sums = vec![-0.0f64; m + 1];
+    for l0 in (0..=m).step_by(LAG_GROUP) {
+        // every lag of the group reaches inside `h` for `b < main`
+        let main = n.saturating_sub(l0 + LAG_GROUP - 1);
+        let mut acc = [-0.0f64; LAG_GROUP];
+        for b in 0..main {
+            let x = h[b];
+            let ahead: &[f64; LAG_GROUP] = h[b + l0..b + l0 + LAG_GROUP]
+                .try_into()
+                .expect("a group of lags");
+            for k in 0..LAG_GROUP {
+                acc[k] += x * ahead[k];
+            }
+        }
+        for (k, s) in acc.iter().enumerate().take(m + 1 - l0) {
+            let l = l0 + k;
+            let mut s = *s;
+            for b in main..n - l {
+                s += h[b] * h[b + l];
+            }
+            sums[l] = s;
         }
     }
     let mut v = sums[0];
@@ -471,7 +482,7 @@ mod tests {
 
     /// GIVEN influences of several lengths WHEN their sums of squares and
     /// Bartlett sums are taken in one pass THEN they are bit for bit the
-    /// separate sums, for lags within and past the one-pass limit.
+    /// separate sums, for lags that fill their groups of four and lags that do not.
     #[test]
     fn one_pass_hac_sums_are_the_separate_sums() {
         let mut x = 0.37f64;
