@@ -356,11 +356,8 @@ pub fn hac_sums(h: &[f64], lags: usize) -> (f64, f64) {
         // every lag of the group reaches inside `h` for `b < main`
         let main = n.saturating_sub(l0 + LAG_GROUP - 1);
         let mut acc = [-0.0f64; LAG_GROUP];
-        for b in 0..main {
-            let x = h[b];
-            let ahead: &[f64; LAG_GROUP] = h[b + l0..b + l0 + LAG_GROUP]
-                .try_into()
-                .expect("a group of lags");
+        // `h_b` and `h_{b+l0..b+l0+4}`: `main` windows, no index to check
+        for (x, ahead) in h[..main].iter().zip(h[l0..].windows(LAG_GROUP)) {
             for k in 0..LAG_GROUP {
                 acc[k] += x * ahead[k];
             }
