@@ -13,13 +13,17 @@
 //! sagging: any alert), `loss` (a motor losing 40 % of its thrust at
 //! mid-flight: "Thrust loss" within 5 s, never a payload or LAND NOW),
 //! `drag127` (the +127 g flights without the thrust channel: the drag
-//! channel alone, as before). A test tool, not part of the shipped binary.
+//! channel alone, as before), `calsd` (the thrust calibration's absolute
+//! mass on unchanged flights against its stated sd: its coverage, and the
+//! scatter between single-flight calibrations that measures the
+//! between-flight prior). A test tool, not part of the shipped binary.
 
 use clap::Parser;
 use massest::calibrate::{Capture, from_ratios};
 use massest::calibration::Calibration;
 use massest::detect::{Alert, Severity};
 use massest::driver::{Driver, Event};
+use massest::estimate::thrust::{ThrustCalibration, ThrustConfig, ThrustTracker};
 use massest::pipeline::{Change, Channel};
 use massest::sample::Input;
 use massest::settings;
@@ -59,7 +63,7 @@ fn calibration(seed: u64, thrust: bool) -> Calibration {
     let cfg = settings::calibrate(&settings::defaults(), None);
     let flights = (0..3)
         .map(|k| {
-            let mut c = Capture::new(MASS);
+            let mut c = Capture::new(MASS).with_thrust(ThrustConfig::default());
             for s in simulate(&scenario(seed + k, 90.0, thrust)).samples() {
                 c.push(&s);
             }
@@ -228,6 +232,79 @@ fn loss(args: &Args) {
     println!("  payload warnings or LAND NOW: {wrong}");
 }
 
+/// The absolute mass of an unchanged flight of `seed` by the calibration
+/// `cal`: at the last block before `at_s` and at the end, as
+/// `ln(m / truth)` and its sd.
+fn absolute(seed: u64, cal: ThrustCalibration, at_s: f64) -> Option<[(f64, f64); 2]> {
+    let mut t = ThrustTracker::with_calibration(ThrustConfig::default(), cal).ok()?;
+    let (mut mid, mut end) = (None, None);
+    for x in simulate(&scenario(seed, 90.0, true)).samples() {
+        if let Some(o) = t.push(&x)
+            && let Some(m) = o.absolute_mass
+        {
+            let g = ((m.mass / MASS).ln(), m.sd() / m.mass);
+            if o.block.end_s < at_s {
+                mid = Some(g);
+            }
+            end = Some(g);
+        }
+    }
+    Some([mid?, end?])
+}
+
+/// `rms z, share of |z| < 1.645` and the errors' rms of `(error, sd)` pairs.
+fn coverage(v: &[(f64, f64)]) -> String {
+    let n = v.len().max(1) as f64;
+    let rms_z = (v.iter().map(|(e, s)| (e / s).powi(2)).sum::<f64>() / n).sqrt();
+    let inside = v.iter().filter(|(e, s)| (e / s).abs() < 1.645).count();
+    let rms_e = (v.iter().map(|(e, _)| e * e).sum::<f64>() / n).sqrt();
+    let mean_sd = v.iter().map(|(_, s)| s).sum::<f64>() / n;
+    format!(
+        "error rms {:.2} %, stated sd mean {:.2} %, rms z {rms_z:.2}, |z| < 1.645 in {inside}/{}",
+        100.0 * rms_e,
+        100.0 * mean_sd,
+        v.len()
+    )
+}
+
+fn calsd(args: &Args) {
+    let runs: Vec<_> = (0..args.flights)
+        .into_par_iter()
+        .map(|i| {
+            let seed = args.seed + 1000 * i;
+            let three = calibration(seed + 100, true).thrust?;
+            let mut one = Capture::new(MASS).with_thrust(ThrustConfig::default());
+            for s in simulate(&scenario(seed + 100, 90.0, true)).samples() {
+                one.push(&s);
+            }
+            let one = one.thrust_calibration()?;
+            Some((
+                three,
+                absolute(seed, three, 45.0)?,
+                absolute(seed, one, 45.0)?,
+            ))
+        })
+        .collect();
+    let ok: Vec<_> = runs.iter().flatten().collect();
+    println!(
+        "calsd ({} unchanged flights, {} with a thrust calibration):",
+        runs.len(),
+        ok.len()
+    );
+    for (name, k) in [("before 45 s", 0), ("at the end", 1)] {
+        let three: Vec<_> = ok.iter().map(|(_, a, _)| a[k]).collect();
+        let one: Vec<_> = ok.iter().map(|(_, _, a)| a[k]).collect();
+        println!("  three-flight calibration, {name}: {}", coverage(&three));
+        println!("  one-flight calibration, {name}: {}", coverage(&one));
+    }
+    let taus: Vec<f64> = ok.iter().map(|(c, _, _)| c.between_var.sqrt()).collect();
+    let mean_tau = taus.iter().sum::<f64>() / taus.len().max(1) as f64;
+    println!(
+        "  three-flight calibrations' pooled between-flight sd: mean {:.2} %",
+        100.0 * mean_tau
+    );
+}
+
 fn main() {
     let args = Args::parse();
     let run = |name: &str| args.case.as_deref().is_none_or(|c| c == name);
@@ -248,5 +325,8 @@ fn main() {
     }
     if run("loss") {
         loss(&args);
+    }
+    if run("calsd") {
+        calsd(&args);
     }
 }

@@ -7,12 +7,20 @@
 //! IV, per axis, and the segments are fused by their variances. One mass
 //! gives `lambda` per axis at the configured exponent; two or more
 //! different masses also fit the exponent (unless it is given).
+//!
+//! Where the samples carry the motors' outputs, the capture also runs the
+//! thrust channel's tracker over the flight ([`Capture::with_thrust`]):
+//! each flight's thrust calibration, and the flights' together with their
+//! between-flight variance
+//! ([`crate::estimate::thrust::ThrustCalibration::combine`]), are saved
+//! beside the drag laws.
 
 use crate::calibration::{AXES, AxisCalibration, Calibration, FORMAT, Source, VERSION};
 use crate::drag_law::{DragLaw, ReferenceFlight};
 use crate::estimate::fuse::{Gaussian, fuse};
 use crate::estimate::iv::{self, IvOptions};
 use crate::estimate::segments;
+use crate::estimate::thrust::{ThrustCalibration, ThrustConfig, ThrustTracker};
 use crate::ingest::ReaderConfig;
 use crate::sample::{AxisSeries, AxisView, FlightSample};
 use std::collections::BTreeMap;
@@ -68,12 +76,14 @@ pub struct CalibrateConfig {
 /// (roll, pitch) at the measured period. The one capture of the daemon's
 /// calibration flights and of `massest calibrate` (both through
 /// [`crate::driver::Driver`]).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Capture {
     mass_kg: f64,
     segments: Vec<[AxisSeries; 2]>,
     period_s: Option<f64>,
     samples: u64,
+    /// The thrust channel's tracker over the flight, where asked for.
+    thrust: Option<ThrustTracker>,
 }
 
 impl Capture {
@@ -84,7 +94,22 @@ impl Capture {
             segments: Vec::new(),
             period_s: None,
             samples: 0,
+            thrust: None,
         }
+    }
+
+    /// The same capture running the thrust channel's tracker with the
+    /// settings `cfg` over the flight's samples that carry the vertical
+    /// channel (settings it refuses capture no thrust calibration).
+    pub fn with_thrust(mut self, cfg: ThrustConfig) -> Self {
+        self.thrust = ThrustTracker::new(cfg).ok();
+        self
+    }
+
+    /// The flight's thrust calibration at its known mass, where the
+    /// tracker learned a block.
+    pub fn thrust_calibration(&self) -> Option<ThrustCalibration> {
+        self.thrust.as_ref()?.calibration(self.mass_kg).ok()
     }
 
     /// The known mass, kg.
@@ -109,6 +134,9 @@ impl Capture {
         }
         self.period_s = Some(s.period_s);
         self.samples += 1;
+        if let Some(t) = self.thrust.as_mut() {
+            t.push(s);
+        }
     }
 
     /// The flight's ratio per axis: every segment of at least
@@ -163,6 +191,7 @@ impl Capture {
             per_axis,
             samples: self.samples,
             rate_hz: 1.0 / period,
+            thrust: self.thrust_calibration(),
         })
     }
 }
@@ -203,6 +232,7 @@ pub struct FlightRatios {
     per_axis: [Option<Gaussian>; 2],
     samples: u64,
     rate_hz: f64,
+    thrust: Option<ThrustCalibration>,
 }
 
 /// A calibration from one flight's gated samples at a known mass (a
@@ -328,5 +358,9 @@ pub fn from_ratios(
         gamma_sd,
         gamma_fitted: fitted,
         axes,
+        thrust: {
+            let t: Vec<ThrustCalibration> = ratios.iter().filter_map(|r| r.thrust).collect();
+            ThrustCalibration::combine(&t)
+        },
     })
 }

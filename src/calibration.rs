@@ -1,9 +1,12 @@
 //! The calibration file: versioned JSON with the drag law of each axis,
 //! the exponent, the reference mass and sample rate, and when and from
-//! what it was made. Written atomically (temporary file, fsync, rename,
+//! what it was made; where the flights carried the motors' outputs, the
+//! thrust channel's calibration beside them (`thrust`, optional: a file
+//! without it loads as before and the thrust channel stays relative). Written atomically (temporary file, fsync, rename,
 //! fsync of the directory), so a crash leaves the old file or the new one.
 
 use crate::drag_law::DragLaw;
+use crate::estimate::thrust::ThrustCalibration;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -86,6 +89,12 @@ pub struct Calibration {
     pub gamma_fitted: bool,
     /// Per axis: "roll", "pitch".
     pub axes: BTreeMap<String, AxisCalibration>,
+    /// The thrust channel's calibration (the curve, the voltage law, the
+    /// mean point of the flights and their between-flight variance,
+    /// [`crate::estimate::thrust::calibration`]), where the flights
+    /// carried the motors' outputs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thrust: Option<ThrustCalibration>,
 }
 
 /// Axis names in pipeline order.
@@ -149,6 +158,20 @@ impl Calibration {
                     crate::drag_law::GAMMA_RANGE
                 )));
             }
+        }
+        if let Some(t) = &cal.thrust
+            && !(t.mass_kg.is_finite()
+                && t.mass_kg > 0.0
+                && t.mean_var.is_finite()
+                && t.mean_var >= 0.0
+                && t.between_var.is_finite()
+                && t.between_var >= 0.0
+                && t.flights > 0)
+        {
+            return Err(bad(format!(
+                "thrust: mass {} kg, variances {} and {}, {} flights: the mass must be positive, the variances finite and not negative, a flight at least",
+                t.mass_kg, t.mean_var, t.between_var, t.flights
+            )));
         }
         Ok(cal)
     }
@@ -219,6 +242,7 @@ mod tests {
                 },
             )]
             .into(),
+            thrust: None,
         }
     }
 

@@ -13,6 +13,7 @@ use crate::calibrate::{CalibrateConfig, Capture, from_ratios};
 use crate::calibration::{AXES, Calibration};
 use crate::detect::Severity;
 use crate::drag_law::DragLaw;
+use crate::estimate::thrust::ThrustCalibration;
 use crate::pipeline::{Output, Pipeline, PipelineConfig};
 use crate::sample::{Control, FlightSample, Input};
 
@@ -46,6 +47,8 @@ pub struct DriverConfig {
 pub struct Driver {
     cfg: DriverConfig,
     laws: Option<Vec<DragLaw>>,
+    /// The thrust channel's calibration, if the calibration has one.
+    thrust_cal: Option<ThrustCalibration>,
     /// The flight's axes the pipeline runs on, as indices into
     /// [`AXES`] (0 roll, 1 pitch): both uncalibrated, the calibrated ones
     /// otherwise (one law each, in order).
@@ -63,6 +66,7 @@ impl Driver {
         Self {
             cfg,
             laws: calibration.map(|c| c.laws()),
+            thrust_cal: calibration.and_then(|c| c.thrust),
             axes: calibration.map_or_else(|| (0..AXES.len()).collect(), |c| c.axis_indices()),
             pipeline: None,
             setup_error: None,
@@ -80,7 +84,8 @@ impl Driver {
                 mass_kg,
                 until_disarmed,
             }) => {
-                self.capture = Some((Capture::new(mass_kg), until_disarmed));
+                let c = Capture::new(mass_kg).with_thrust(self.cfg.pipeline.thrust);
+                self.capture = Some((c, until_disarmed));
                 if until_disarmed {
                     self.say(
                         Severity::Info,
@@ -151,7 +156,7 @@ impl Driver {
                 let pc = self.cfg.pipeline.with_thrust_channel();
                 let thrust = pc.thrust;
                 Pipeline::new(pc, s.period_s, self.axes(), self.laws.clone())
-                    .and_then(|p| p.with_thrust(thrust))
+                    .and_then(|p| p.with_thrust(thrust, self.thrust_cal))
             } else {
                 let pc = self.cfg.pipeline.clone();
                 Pipeline::new(pc, s.period_s, self.axes(), self.laws.clone())
@@ -214,6 +219,7 @@ impl Driver {
                 );
                 self.say(Severity::Info, text);
                 self.laws = Some(cal.laws());
+                self.thrust_cal = cal.thrust;
                 self.axes = cal.axis_indices();
                 // the next flight starts a pipeline on the new laws
                 self.pipeline = None;

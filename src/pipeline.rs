@@ -43,7 +43,7 @@ use crate::estimate::fuse::Gaussian;
 pub use crate::estimate::method_estimates::MethodEstimates;
 use crate::estimate::method_estimates::method_estimates;
 use crate::estimate::segments::SegmentTracker;
-use crate::estimate::thrust::ThrustConfig;
+use crate::estimate::thrust::{ThrustCalibration, ThrustConfig};
 pub use crate::sample::AxisSample;
 use crate::sample::FlightSample;
 
@@ -98,9 +98,14 @@ impl Pipeline {
     }
 
     /// The same with the thrust channel beside the drag channel, for
-    /// samples that carry the vertical channel.
-    pub fn with_thrust(mut self, cfg: ThrustConfig) -> Result<Self> {
-        self.thrust = Some(ThrustDecider::new(cfg)?);
+    /// samples that carry the vertical channel (absolute with a thrust
+    /// calibration `cal`).
+    pub fn with_thrust(
+        mut self,
+        cfg: ThrustConfig,
+        cal: Option<ThrustCalibration>,
+    ) -> Result<Self> {
+        self.thrust = Some(ThrustDecider::new(cfg, cal)?);
         Ok(self)
     }
 

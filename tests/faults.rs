@@ -50,6 +50,7 @@ fn calibration(lambda_scale: f64) -> Calibration {
         gamma_sd: 0.0,
         gamma_fitted: false,
         axes: AXES.iter().map(|a| (a.to_string(), axis.clone())).collect(),
+        thrust: None,
     }
 }
 

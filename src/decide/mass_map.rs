@@ -23,6 +23,16 @@
 //! from the ratios alone: the calibration's uncertainty moves both masses
 //! alike and nearly cancels in the difference. Changes are fused over axes
 //! by the same inverse variance.
+//!
+//! Where a thrust calibration makes the thrust channel absolute
+//! ([`crate::estimate::thrust::calibration`]), its mass of the same stretch
+//! of flight is other data with independent errors (the motors' command
+//! against the drag's response to tilt), fused with the drag channel's by
+//! the same inverse variance:
+//!
+//! ```text
+//! m = (m_d / V_d + m_t / V_t) / (1 / V_d + 1 / V_t),   V(m) = 1 / (1 / V_d + 1 / V_t)
+//! ```
 
 use crate::drag_law::{DragLaw, MassEstimate};
 use crate::error::{EstimateError, Result};
@@ -96,6 +106,17 @@ impl MassMap {
         fuse(&masses)
     }
 
+    /// The drag channel's mass `drag` fused with the thrust channel's
+    /// absolute mass `thrust` of the same stretch (module docs); either
+    /// alone where the other is missing.
+    pub fn with_thrust(
+        drag: Option<MassEstimate>,
+        thrust: Option<MassEstimate>,
+    ) -> Option<MassEstimate> {
+        let both: Vec<MassEstimate> = drag.into_iter().chain(thrust).collect();
+        fuse(&both)
+    }
+
     /// The mass change between two sets of per-axis ratios and its
     /// variance `V(dm)` (module docs), fused over the axes that have both.
     pub fn change(
@@ -150,6 +171,26 @@ mod tests {
         let want = (slope(b.mean) * b.sd()).powi(2) + (slope(a.mean) * a.sd()).powi(2);
         assert!((d.mass - (mass(0.7) - mass(0.8))).abs() < 1e-12, "{d:?}");
         assert!((d.var - want).abs() < 1e-6 * want, "{} vs {want}", d.var);
+    }
+
+    /// GIVEN a drag mass and a thrust mass of the same stretch THEN the
+    /// fused mass is the inverse-variance one; GIVEN one THEN that one.
+    #[test]
+    fn the_thrust_mass_fuses_by_inverse_variance() {
+        let d = MassEstimate {
+            mass: 0.50,
+            var: 4e-4,
+        };
+        let t = MassEstimate {
+            mass: 0.46,
+            var: 1e-4,
+        };
+        let f = MassMap::with_thrust(Some(d), Some(t)).unwrap();
+        assert!((f.mass - (0.50 / 4e-4 + 0.46 / 1e-4) / (1.0 / 4e-4 + 1.0 / 1e-4)).abs() < 1e-12);
+        assert!((f.var - 1.0 / (1.0 / 4e-4 + 1.0 / 1e-4)).abs() < 1e-15);
+        assert_eq!(MassMap::with_thrust(Some(d), None), Some(d));
+        assert_eq!(MassMap::with_thrust(None, Some(t)), Some(t));
+        assert_eq!(MassMap::with_thrust(None, None), None);
     }
 
     /// GIVEN no calibration THEN no masses; GIVEN laws that do not match

@@ -11,7 +11,10 @@
 //! same time: the imbalance test decided, or its statistic is at least
 //! half its threshold and the loss it implies explains at least half the
 //! step in `y`. Otherwise it is a **payload**, sized on the mass before it
-//! (`m0`: the drag channel's segment before the change, with its sd):
+//! (`m0`: the drag channel's segment before the change, with its sd, fused
+//! by inverse variance with the thrust channel's absolute mass of the
+//! regime the step closed where a thrust calibration makes one,
+//! [`MassMap::with_thrust`]):
 //!
 //! ```text
 //! dm   = m0 (e^l - 1)
@@ -35,7 +38,7 @@ use crate::estimate::fuse::{Gaussian, fuse};
 use crate::estimate::segment_solve::RunRatio;
 use crate::estimate::segments::SegmentTracker;
 use crate::estimate::thrust::tracker::ThrustChange;
-use crate::estimate::thrust::{ThrustConfig, ThrustOutput, ThrustTracker};
+use crate::estimate::thrust::{ThrustCalibration, ThrustConfig, ThrustOutput, ThrustTracker};
 use crate::sample::FlightSample;
 
 /// What the thrust channel decided at a block.
@@ -84,10 +87,16 @@ pub struct ThrustDecision {
 }
 
 impl ThrustDecider {
-    /// A decider on a tracker with settings `cfg`.
-    pub fn new(cfg: ThrustConfig) -> Result<Self> {
+    /// A decider on a tracker with settings `cfg`, absolute where a
+    /// thrust calibration `cal` is given (a flight without one decides as
+    /// the relative track alone).
+    pub fn new(cfg: ThrustConfig, cal: Option<ThrustCalibration>) -> Result<Self> {
+        let tracker = match cal {
+            Some(c) => ThrustTracker::with_calibration(cfg, c)?,
+            None => ThrustTracker::new(cfg)?,
+        };
         Ok(Self {
-            tracker: ThrustTracker::new(cfg)?,
+            tracker,
             anchor: None,
             loss: false,
             last: None,
@@ -136,7 +145,9 @@ impl ThrustDecider {
             // a step while a loss is in force: the loss's regime moved, not the mass
             return None;
         }
-        let before = self.mass_now().or_else(mass_before);
+        let before = self
+            .mass_now()
+            .or_else(|| MassMap::with_thrust(mass_before(), c.absolute_before));
         let delta = before.map(|m0| {
             let l = c.log_change;
             let g = l.mean.exp();

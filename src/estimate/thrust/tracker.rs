@@ -23,7 +23,7 @@ use super::gate::{GateCounts, ThrustGate};
 use super::imbalance::{ThrustLossEvidence, deviations, evidence, rms, scan_motors};
 use super::noise::{BlockNoise, NoiseLearner};
 use super::shift::{Shift, ShiftScan, relocate};
-use super::track::{block_ratio, level_ratio, log_ratio, ratio_of_log};
+use super::track::{block_ratio, level_ratio, ratio_of_log};
 use crate::drag_law::MassEstimate;
 use crate::error::Result;
 use crate::estimate::fuse::Gaussian;
@@ -51,6 +51,9 @@ pub struct ThrustChange {
     pub stat: f64,
     /// The threshold.
     pub threshold: f64,
+    /// With a calibration, the mass of the regime the change closed
+    /// (its learned blocks, [`ThrustCalibration::log_mass`]).
+    pub absolute_before: Option<MassEstimate>,
 }
 
 impl ThrustChange {
@@ -145,6 +148,10 @@ pub struct ThrustTracker {
     f_ref: Option<f64>,
     contrast: ContrastNoise,
     learned: VecDeque<Point>,
+    /// Every block learned this flight, whatever its regime: a
+    /// calibration flight keeps one mass, so a change decided on it was
+    /// false and its blocks still count.
+    flight: Moments,
 }
 
 impl ThrustTracker {
@@ -177,6 +184,7 @@ impl ThrustTracker {
             f_ref: None,
             contrast: ContrastNoise::new(&scan),
             learned: VecDeque::with_capacity(cfg.ref_blocks + cfg.window_blocks + 1),
+            flight: Moments::default(),
             cfg,
         })
     }
@@ -217,10 +225,15 @@ impl ThrustTracker {
         self.fit.params(&self.y_noise.noise())
     }
 
-    /// This flight (its current regime) as a calibration at `mass_kg`.
+    /// This flight as a calibration at `mass_kg`: the mean point of every
+    /// block it learned and of the window's blocks not yet learned, under
+    /// the parameters learned now.
     pub fn calibration(&self, mass_kg: f64) -> Result<ThrustCalibration> {
         let noise = self.y_noise.noise();
-        let m = self.fit.current();
+        let mut m = self.flight;
+        for e in self.recent.iter().filter(|e| e.index >= self.next_learn) {
+            m.add(e.point);
+        }
         ThrustCalibration::new(
             self.cfg.curve,
             &self.fit.params(&noise),
@@ -229,6 +242,22 @@ impl ThrustTracker {
             mass_kg,
             m.count(),
         )
+    }
+
+    /// With a calibration, the mass of a regime with moments `level`.
+    fn absolute(
+        &self,
+        params: &CurveParams,
+        noise: &BlockNoise,
+        level: &Moments,
+    ) -> Option<MassEstimate> {
+        let cal = self.calibration.as_ref().filter(|_| level.count() > 0)?;
+        let g = cal.log_mass(params, &level.mean(), noise.var_of_mean(level.count()));
+        let m = g.mean.exp();
+        Some(MassEstimate {
+            mass: m,
+            var: m * m * g.var,
+        })
     }
 
     /// Takes one flight sample; returns the thrust channel's output when
@@ -335,20 +364,7 @@ impl ThrustTracker {
             .before_change
             .filter(|_| level.count() > 0)
             .map(|before| level_ratio(&params, &noise, &level, &before));
-        let absolute_mass = self.calibration.filter(|_| level.count() > 0).map(|cal| {
-            let g = log_ratio(
-                &params,
-                &level.mean(),
-                noise.var_of_mean(level.count()),
-                &cal.point,
-                cal.mean_var,
-            );
-            let m = cal.mass_kg * g.mean.exp();
-            MassEstimate {
-                mass: m,
-                var: m * m * g.var,
-            }
-        });
+        let absolute_mass = self.absolute(&params, &noise, &level);
         Some(ThrustOutput {
             block: b,
             index,
@@ -403,6 +419,7 @@ impl ThrustTracker {
                 self.fit.break_chain();
             }
             self.fit.add(e.point);
+            self.flight.add(e.point);
             self.learned.push_back(e.point);
             if self.learned.len() > self.cfg.ref_blocks + self.cfg.window_blocks {
                 self.learned.pop_front();
@@ -452,6 +469,7 @@ impl ThrustTracker {
         // close the old regime at j
         self.learn_until(j);
         let old = *self.fit.current();
+        let absolute_before = self.absolute(params, &self.y_noise.noise(), &old);
         if self.reference.is_none() {
             self.reference = Some(old);
         }
@@ -467,6 +485,7 @@ impl ThrustTracker {
             log_change: shift.delta,
             stat: shift.stat,
             threshold: self.y_threshold,
+            absolute_before,
         };
         (Some(scan), Some(change))
     }
