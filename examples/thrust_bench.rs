@@ -8,6 +8,7 @@
 //!
 //! Cases: `land127` (+127 g at mid-flight: LAND NOW after the pick-up),
 //! `warn55` (+55 g: payload warning, its size against the truth),
+//! `near80` (+80 g, 0.535 kg: under the limit, so LAND NOW is false),
 //! `quiet90` (50 unchanged 90 s flights: any alert), `quiet600` (5
 //! unchanged 10-minute flights with climbs and descents, the battery
 //! sagging: any alert), `loss` (a motor losing 40 % of its thrust at
@@ -78,6 +79,8 @@ fn calibration(seed: u64, thrust: bool) -> Calibration {
 struct Flown {
     alerts: Vec<Alert>,
     changes: Vec<Change>,
+    /// The published mass and its sd through the flight, `(t, kg, sd)`.
+    masses: Vec<(f64, f64, f64)>,
 }
 
 fn fly(s: &Scenario, cal: &Calibration) -> Flown {
@@ -86,16 +89,21 @@ fn fly(s: &Scenario, cal: &Calibration) -> Flown {
     cfg.alerts.payload_step_kg = 0.04;
     cfg.estimator.thrust_channel = true;
     let mut d = Driver::new(settings::driver(&cfg), Some(cal));
-    let mut alerts = Vec::new();
+    let (mut alerts, mut masses) = (Vec::new(), Vec::new());
     for x in simulate(s).samples() {
         for e in d.feed(Input::Sample(x)) {
             if let Event::Output(o) = e {
                 alerts.extend(o.alerts.iter().cloned());
+                masses.extend(o.mass.map(|m| (o.t_s, m.mass, m.sd())));
             }
         }
     }
     let changes = d.pipeline().map_or_else(Vec::new, |p| p.changes().to_vec());
-    Flown { alerts, changes }
+    Flown {
+        alerts,
+        changes,
+        masses,
+    }
 }
 
 fn first(f: &Flown, pick: impl Fn(&Alert) -> bool) -> Option<f64> {
@@ -166,12 +174,27 @@ fn detection(args: &Args, name: &str, kg: f64, thrust: bool) {
     println!("  payload warning: {}", delays(&warn));
     println!("  LAND NOW:        {}", delays(&land));
     println!("  alerts before the pick-up: {early}");
+    for ((f, seed), l) in runs.iter().zip(&land) {
+        if l.is_none() && kg + MASS > LIMIT {
+            let m = f.masses.iter().find(|m| m.0 >= at + 2.0);
+            let c = f.changes.first().map(|c| (c.t_s, c.delta, c.mass_after_kg));
+            println!("  seed {seed}: no LAND NOW; 2 s after: {m:?}; change {c:?}");
+        }
+    }
     println!(
         "  size error / mass: worst {:.1} % over {} changes; channels {:?}",
         100.0 * worst_size,
         size.len(),
         channels
     );
+    for after in [2.0, 10.0] {
+        let z: Vec<(f64, f64)> = runs
+            .iter()
+            .filter_map(|(f, _)| f.masses.iter().find(|m| m.0 >= at + after))
+            .map(|&(_, m, sd)| ((m - MASS - kg) / (MASS + kg), sd / (MASS + kg)))
+            .collect();
+        println!("  mass {after:.0} s after the pick-up: {}", coverage(&z));
+    }
 }
 
 fn quiet(args: &Args, name: &str, flights: u64, seconds: f64) {
@@ -313,6 +336,9 @@ fn main() {
     }
     if run("warn55") {
         detection(&args, "warn55", 0.055, true);
+    }
+    if run("near80") {
+        detection(&args, "near80", 0.080, true);
     }
     if run("drag127") {
         detection(&args, "drag127", 0.127, false);

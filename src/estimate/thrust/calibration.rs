@@ -58,7 +58,7 @@ pub const MIN_EXPONENT_SD: f64 = 0.2;
 /// The prior sd of the calibration constant `c` between flights, in `ln m`
 /// (module docs): measured on the mismatch vehicle and the real flights
 /// (docs/thrust.md, "Calibration").
-pub const BETWEEN_FLIGHT_PRIOR_SD: f64 = 0.02;
+pub const BETWEEN_FLIGHT_PRIOR_SD: f64 = 0.025;
 /// Degrees of freedom the prior `tau0` is worth against the calibration
 /// flights' own scatter.
 pub const PRIOR_DOF: f64 = 4.0;
