@@ -8,7 +8,7 @@
 //! curve and voltage law that are not the assumed ones. Fixed seeds.
 
 use massest::estimate::thrust::tracker::ThrustOutput;
-use massest::estimate::thrust::{ThrustConfig, ThrustTracker};
+use massest::estimate::thrust::{ThrustCalibration, ThrustConfig, ThrustTracker};
 use massest::sample::{AxisSample, FlightSample, MAX_MOTORS, ThrustSource, VerticalSample};
 use massest::thrust_curve::ThrustCurve;
 use massest::units::G0;
@@ -364,28 +364,46 @@ fn a_motor_losing_40_percent_is_told_from_a_payload_by_the_imbalance() {
     }
 }
 
-#[test]
-fn a_calibration_flight_makes_the_track_absolute() {
-    // GIVEN a calibration on an unchanged flight at the known mass
-    let mut t = ThrustTracker::new(ThrustConfig::default()).unwrap();
-    run(&fly(&Flight::calm(300)), &mut t);
-    let cal = t.calibration(MASS).unwrap();
-    // WHEN another flight carries 45 g more from take-off
-    let mut f = Flight::calm(301);
-    f.payload = Some((0.045, 0.0));
+/// The absolute mass of a flight of `seed` carrying `extra` kg from
+/// take-off by the calibration `cal`: `ln(m / truth)` and its stated sd.
+fn absolute_error(cal: ThrustCalibration, seed: u64, extra: f64) -> (f64, f64) {
+    let mut f = Flight::calm(seed);
+    f.payload = Some((extra, 0.0));
     let mut t = ThrustTracker::with_calibration(ThrustConfig::default(), cal).unwrap();
     let outs = run(&fly(&f), &mut t);
     let m = outs.last().unwrap().absolute_mass.unwrap();
+    ((m.mass / (MASS + extra)).ln(), m.sd() / m.mass)
+}
+
+#[test]
+fn calibration_flights_make_the_track_absolute_within_its_stated_sd() {
+    // GIVEN a calibration on three unchanged flights at the known mass
+    // (each its own motors, gusts and battery)
+    let one = |seed| {
+        let mut t = ThrustTracker::new(ThrustConfig::default()).unwrap();
+        run(&fly(&Flight::calm(seed)), &mut t);
+        t.calibration(MASS).unwrap()
+    };
+    let cal = ThrustCalibration::combine(&[one(300), one(301), one(302)]).unwrap();
+    assert_eq!(cal.flights, 3);
+    // WHEN eight other flights carry 0 or 45 g from take-off
+    let errors: Vec<(f64, f64)> = (0..8)
+        .map(|k| absolute_error(cal, 310 + k, if k % 2 == 0 { 0.0 } else { 0.045 }))
+        .collect();
+    // THEN each absolute mass is the truth within 2.5 stated sd and 5 %,
+    // and the errors' rms is under twice the stated sd (measured: errors
+    // -1.3 to -4.9 %, stated sd 2.9 %, rms z 1.09; the errors share the
+    // calibration's own error, -2.9 % here, as every flight on one
+    // calibration does)
+    let z: Vec<f64> = errors.iter().map(|(e, s)| e / s).collect();
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     eprintln!(
-        "absolute {:.4} +- {:.4} kg, truth {:.4}",
-        m.mass,
-        m.sd(),
-        MASS + 0.045
+        "absolute errors (ln m, sd): {errors:?}, z rms {:.2}",
+        rms(&z)
     );
-    // THEN its absolute mass is the truth within 5 % (measured +4 %: the
-    // stated sd, 0.6 %, leaves out the slope's and the exponent's errors
-    // between two flights)
-    assert!((m.mass / (MASS + 0.045) - 1.0).abs() < 0.05, "{m:?}");
+    assert!(z.iter().all(|z| z.abs() < 2.5), "{errors:?}");
+    assert!(errors.iter().all(|(e, _)| e.abs() < 0.05), "{errors:?}");
+    assert!(rms(&z) < 2.0, "{z:?}");
 }
 
 #[test]
