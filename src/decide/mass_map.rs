@@ -113,8 +113,12 @@ impl MassMap {
         drag: Option<MassEstimate>,
         thrust: Option<MassEstimate>,
     ) -> Option<MassEstimate> {
-        let both: Vec<MassEstimate> = drag.into_iter().chain(thrust).collect();
-        fuse(&both)
+        match (drag, thrust) {
+            (Some(d), Some(t)) => fuse(&[d, t]).or(Some(d)),
+            // one of them as it is (no rounding through the fusion: a
+            // flight without a thrust calibration decides as before)
+            (d, t) => d.or(t),
+        }
     }
 
     /// The mass change between two sets of per-axis ratios and its
