@@ -2,13 +2,18 @@
 //! vehicle on a real link, to try an installation without a drone and to
 //! load-test the daemon (docs/perf-daemon.sh): it flies the paper scenario
 //! at `--speed` times real time, optionally telling the daemon first that
-//! the flight is a calibration flight. A test tool, not part of the
-//! shipped binary.
+//! the flight is a calibration flight. It streams the thrust channel's
+//! messages as an ArduCopter does (SERVO_OUTPUT_RAW, SYS_STATUS,
+//! BATTERY_STATUS at the rates the daemon asks for, PARAM_VALUE on
+//! request) unless `--no-thrust`. A test tool, not part of the shipped
+//! binary.
 
 use anyhow::{Context, bail};
 use clap::Parser;
 use massest::daemon::link::Conn;
-use massest::demo::vehicle::{GCS, Sender, VEHICLE, calibration_command, fly};
+use massest::demo::vehicle::{
+    GCS, Sender, VEHICLE, answer, autopilot, calibration_command, fly, with_thrust_channel,
+};
 use massest::mavlink::dialect::MavMessage;
 use massest::mavlink::flight_log::LogOptions;
 use massest::sim::{PayloadStep, Scenario};
@@ -48,6 +53,9 @@ pub struct Args {
     /// The daemon's component id (default: the embedded configuration's).
     #[arg(long)]
     pub component: Option<u8>,
+    /// Leave out the thrust channel's messages (motors, battery, parameters).
+    #[arg(long)]
+    pub no_thrust: bool,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -74,12 +82,17 @@ fn main() -> anyhow::Result<()> {
                     .with_context(|| format!("connecting {}", a.connect))?,
             );
             let mut tx = Sender::new(conn.clone());
-            // drain what the daemon sends, so that its replies never back up
-            let rx = conn.clone();
+            let log = LogOptions::default();
+            let ap = autopilot(&log);
+            // answer the daemon's requests as an autopilot; drain the rest,
+            // so that its sends never back up
+            let (rx, rap, mut reply) = (conn.clone(), ap.clone(), Sender::new(conn.clone()));
             tokio::spawn(async move {
                 use mavlink::AsyncMavConnection;
                 loop {
-                    let _ = rx.recv().await;
+                    if let Ok((_, m)) = rx.recv().await {
+                        answer(&mut reply, &rap, &m).await;
+                    }
                 }
             });
             let clock = Arc::new(AtomicU64::new(0));
@@ -87,6 +100,9 @@ fn main() -> anyhow::Result<()> {
                 let mut s = Scenario::paper(a.mass, a.seed.wrapping_add(u64::from(k)))
                     .with_duration(a.duration);
                 s.pitch = true;
+                if !a.no_thrust {
+                    s = with_thrust_channel(s);
+                }
                 s.payload = a
                     .payload_at
                     .zip(a.payload_kg)
@@ -97,7 +113,7 @@ fn main() -> anyhow::Result<()> {
                     tx.send(GCS, &calibration_command(a.mass, component))
                         .await?;
                 }
-                fly(&mut tx, &s, &LogOptions::default(), a.speed, &clock).await?;
+                fly(&mut tx, &ap, &s, &log, a.speed, &clock).await?;
             }
             println!("sent {} frames", tx.sent);
             anyhow::Ok(())

@@ -90,6 +90,23 @@ fn demo_picks_up_the_payload_and_says_land_now() {
         text.contains("DMASS     MASS minus the calibrated mass"),
         "{text}"
     );
+    // the thrust channel, on for the simulated vehicle and said so: its
+    // streams asked for, MASS_THR shown, the deciding channel named
+    assert!(
+        text.contains("thrust channel: on for this simulated vehicle")
+            && text.contains("asked for SERVO_OUTPUT_RAW at 25 Hz")
+            && text.contains("Change decided by the thrust channel"),
+        "{text}"
+    );
+    let thr: Vec<f64> = text
+        .lines()
+        .filter_map(|l| l.split("MASS_THR ").nth(1))
+        .filter_map(|v| v.split_whitespace().next()?.parse().ok())
+        .collect();
+    assert!(
+        thr.last().is_some_and(|m| (m - 0.582).abs() < 0.02),
+        "MASS_THR near the truth after the pick-up: {thr:?}\n{text}"
+    );
     // nothing before the pick-up at 25 s
     for l in text
         .lines()

@@ -9,8 +9,11 @@
 use massest::config::Config;
 use massest::daemon::link::Conn;
 use massest::daemon::{DaemonOptions, Report, link::LinkSpec, run};
-use massest::demo::vehicle::{GCS, Sender, VEHICLE, calibration_command, fly};
-use massest::mavlink::dialect::{COMMAND_ACK_DATA, MavCmd, MavMessage, MavResult, MavType};
+use massest::demo::autopilot::Autopilot;
+use massest::demo::vehicle::{
+    GCS, Sender, VEHICLE, answer, autopilot, calibration_command, fly, with_thrust_channel,
+};
+use massest::mavlink::dialect::{MavCmd, MavMessage, MavResult, MavType};
 use massest::mavlink::flight_log::{LogOptions, heartbeat};
 use massest::sim::{PayloadStep, Scenario};
 use mavlink::{AsyncMavConnection, MavlinkVersion};
@@ -65,6 +68,7 @@ struct Harness {
     conn: Conn,
     tx: Sender,
     clock: Arc<AtomicU64>,
+    autopilot: Arc<Autopilot>,
     log: Arc<Mutex<Log>>,
     seen: watch::Receiver<u64>,
     stop: Option<oneshot::Sender<()>>,
@@ -115,22 +119,16 @@ impl Harness {
         let clock = Arc::new(AtomicU64::new(0));
         let log = Arc::new(Mutex::new(Log::default()));
         let (seen_tx, seen) = watch::channel(0u64);
-        let (rc, rclock, rlog) = (conn.clone(), clock.clone(), log.clone());
+        let ap = autopilot(&log_options());
+        let (rc, rclock, rlog, rap) = (conn.clone(), clock.clone(), log.clone(), ap.clone());
         tokio::spawn(async move {
             let mut ack = Sender::new(rc.clone());
             loop {
                 let Ok((h, m)) = rc.recv().await else {
                     continue;
                 };
-                if let MavMessage::COMMAND_LONG(c) = &m
-                    && c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL
-                {
-                    let a = COMMAND_ACK_DATA {
-                        command: c.command,
-                        result: MavResult::MAV_RESULT_ACCEPTED,
-                    };
-                    let _ = ack.send(VEHICLE, &MavMessage::COMMAND_ACK(a)).await;
-                }
+                // stream requests acknowledged, parameters answered
+                answer(&mut ack, &rap, &m).await;
                 let t = rclock.load(Ordering::Relaxed) as f64 * 1e-6 - GROUND_S;
                 rlog.lock().unwrap().items.push((t, m, h.component_id));
                 seen_tx.send_modify(|n| *n += 1);
@@ -140,6 +138,7 @@ impl Harness {
             tx: Sender::new(conn.clone()),
             conn,
             clock,
+            autopilot: ap,
             log,
             seen,
             stop: Some(stop_tx),
@@ -163,15 +162,28 @@ impl Harness {
             .unwrap_or_else(|_| panic!("timed out waiting for {what}"));
     }
 
+    /// Waits for the daemon's heartbeat.
+    async fn heard(&mut self) {
+        self.until("the daemon's heartbeat", 30, |l| {
+            l.items
+                .iter()
+                .any(|(_, m, c)| *c == 191 && matches!(m, MavMessage::HEARTBEAT(_)))
+        })
+        .await;
+    }
+
     async fn fly(&mut self, s: &Scenario) {
         self.clock.store(0, Ordering::Relaxed);
-        let opts = LogOptions {
-            ground_s: GROUND_S,
-            ..LogOptions::default()
-        };
-        fly(&mut self.tx, s, &opts, SPEED, &self.clock)
-            .await
-            .expect("flight");
+        fly(
+            &mut self.tx,
+            &self.autopilot,
+            s,
+            &log_options(),
+            SPEED,
+            &self.clock,
+        )
+        .await
+        .expect("flight");
     }
 
     async fn stop(mut self) -> Report {
@@ -179,6 +191,13 @@ impl Harness {
         let r = self.daemon.await.unwrap().unwrap();
         drop(self.conn);
         r
+    }
+}
+
+fn log_options() -> LogOptions {
+    LogOptions {
+        ground_s: GROUND_S,
+        ..LogOptions::default()
     }
 }
 
@@ -190,12 +209,7 @@ fn temp(name: &str) -> PathBuf {
 
 /// Calibration flight, then a payload flight; the assertions of the issue.
 async fn calibrate_then_payload(h: &mut Harness) {
-    h.until("the daemon's heartbeat", 30, |l| {
-        l.items
-            .iter()
-            .any(|(_, m, c)| *c == 191 && matches!(m, MavMessage::HEARTBEAT(_)))
-    })
-    .await;
+    h.heard().await;
     {
         let l = h.log.lock().unwrap();
         let hb = l.items.iter().find_map(|(_, m, c)| match m {
@@ -510,5 +524,115 @@ async fn replay_and_live_daemon_decide_alike() {
     assert_eq!(live, replay_alerts);
     let live_mass = st["estimate"]["mass_kg"].as_f64().unwrap();
     assert_eq!(Some(live_mass), last_mass, "final mass");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The status file as JSON (Null until it exists).
+fn status_json(path: &Path) -> serde_json::Value {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default()
+}
+
+/// GIVEN `estimator.thrust_channel = true` and a vehicle that streams the
+/// vertical channel as an ArduCopter does (SERVO_OUTPUT_RAW, SYS_STATUS,
+/// BATTERY_STATUS at the rates asked for, PARAM_VALUE on request) WHEN it
+/// flies a calibration flight and a pick-up THEN the thrust channel decides
+/// the payload within 4 s of flight, a fake ground station sees MASS_THR
+/// near the truth and which channel decided, the status file counts the
+/// vertical samples; WHEN the motor outputs stop while the IMU continues
+/// THEN the status file says the channel is stale and the pilot is told.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn thrust_channel_streams_reach_the_estimator_and_their_loss_is_said() {
+    let _one = SERIAL.lock().await;
+    let dir = temp("thrust");
+    let status = dir.join("status.json");
+    let mut config = Config::load(None).unwrap();
+    config.daemon.no_imu_s = 1.0;
+    config.estimator.thrust_channel = true;
+    let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let addr = format!("udpout:{}", sock.local_addr().unwrap());
+    let mut h = Harness::start_with(
+        config,
+        LinkSpec::UdpIn(sock),
+        addr,
+        MavlinkVersion::V2,
+        &dir.join("cal.json"),
+        Some(status.clone()),
+    )
+    .await;
+    h.heard().await;
+    h.tx.send(GCS, &calibration_command(0.455, 191))
+        .await
+        .unwrap();
+    let mut cal = with_thrust_channel(Scenario::paper(0.455, 51));
+    cal.pitch = true;
+    h.fly(&cal).await;
+    h.until("the calibration", 30, |l| {
+        texts(l).iter().any(|t| t.2.starts_with("Calibrated"))
+    })
+    .await;
+    h.log.lock().unwrap().items.clear();
+
+    let mut s = with_thrust_channel(Scenario::paper(0.455, 52).with_duration(60.0));
+    s.pitch = true;
+    s.payload = Some(STEP);
+    h.fly(&s).await;
+    h.until("MASS_THR", 30, |l| !values(l, "MASS_THR").is_empty())
+        .await;
+    {
+        let l = h.log.lock().unwrap();
+        let t = texts(&l);
+        let warning = t
+            .iter()
+            .find(|t| t.2.starts_with("Payload +"))
+            .unwrap_or_else(|| panic!("a payload warning: {t:?}"));
+        assert!(
+            warning.0 > STEP.at_s && warning.0 < STEP.at_s + 4.0,
+            "warned within 4 s of the pick-up: {t:?}"
+        );
+        assert!(
+            t.iter()
+                .any(|t| t.2 == "Change decided by the thrust channel"),
+            "{t:?}"
+        );
+        let thr = values(&l, "MASS_THR");
+        assert!(thr.iter().all(|v| v.0 > STEP.at_s), "{thr:?}");
+        let last = thr.last().unwrap().1;
+        assert!((last - 0.582).abs() < 0.02, "MASS_THR {last}");
+    }
+    let st = status.clone();
+    h.until("the status file's vertical samples", 30, move |_| {
+        status_json(&st)["thrust_channel"]["vertical_samples"]
+            .as_u64()
+            .is_some_and(|n| n > 20_000)
+    })
+    .await;
+    let v = status_json(&status);
+    let thr = &v["thrust_channel"];
+    assert_eq!(thr["enabled"], true, "{thr}");
+    assert_eq!(thr["stale"], false, "{thr}");
+    // 25 Hz asked of a 50 Hz log over 2 flights of 65 s, with the ground
+    let motors = thr["motor_records"].as_u64().unwrap();
+    assert!((3000..3600).contains(&motors), "{thr}");
+    assert!(thr["params"].as_u64().unwrap() >= 16, "{thr}");
+    assert!(thr["battery_records"].as_u64().unwrap() > 0, "{thr}");
+    assert_eq!(v["last_change"]["channel"], "thrust", "{v}");
+
+    // the motor outputs stop, the IMU continues
+    let mut bare = Scenario::paper(0.455, 53).with_duration(60.0);
+    bare.pitch = true;
+    h.fly(&bare).await;
+    let st = status.clone();
+    h.until("the stale thrust channel", 30, move |l| {
+        status_json(&st)["thrust_channel"]["stale"] == true
+            && texts(l)
+                .iter()
+                .any(|t| t.2 == "Mass estimator: no thrust data")
+    })
+    .await;
+    let report = h.stop().await;
+    assert_eq!(report.queue_drops, 0, "{report:?}");
     std::fs::remove_dir_all(&dir).ok();
 }

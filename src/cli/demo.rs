@@ -18,6 +18,11 @@ pub struct Args {
     /// Seed of the simulated flights.
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
+    /// Run the daemon with the thrust channel off, as on a real vehicle by
+    /// default: the drag channel decides alone (the simulated vehicle still
+    /// streams its motor outputs).
+    #[arg(long)]
+    pub no_thrust: bool,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
@@ -32,6 +37,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let opts = DemoOptions {
         speed: a.speed,
         seed: a.seed,
+        thrust: !a.no_thrust,
         print: Arc::new(|line| println!("{line}")),
     };
     let r = tokio::runtime::Builder::new_multi_thread()

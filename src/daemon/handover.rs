@@ -44,12 +44,17 @@ impl Handover {
             .extend(s.with_fill().map(|s| (s, now.into_std())));
         self.since.get_or_insert(now);
         // the sample due to close the block is in (half a period early,
-        // for jitter); at once before the estimator knows its schedule
-        let closes = match due {
-            Some(t) if t > self.handed_s => s.sensor_s >= t - 0.5 * s.period_s,
-            Some(_) => false,
-            None => true,
-        };
+        // for jitter); at once before the estimator knows its schedule,
+        // and at once when the sensor clock went back (an autopilot
+        // rebooted between flights): the schedule is of the old clock, and
+        // waiting for it would hold the batch until it is stale
+        let restarted = s.sensor_s < self.handed_s;
+        let closes = restarted
+            || match due {
+                Some(t) if t > self.handed_s => s.sensor_s >= t - 0.5 * s.period_s,
+                Some(_) => false,
+                None => true,
+            };
         if closes {
             self.flush();
         }

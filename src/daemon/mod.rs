@@ -26,6 +26,7 @@ mod session;
 pub mod signing;
 pub mod status;
 pub mod thrust_streams;
+pub mod thrust_watch;
 pub mod udp;
 pub mod vehicle;
 

@@ -121,8 +121,9 @@ impl Publisher {
         self.next_heartbeat.min(self.next_values)
     }
 
-    /// MASS, MASS_SD, DMASS, MASS_EKF and, where the thrust channel has
-    /// a mass, MASS_THR of the latest estimate; NaN once
+    /// MASS, MASS_SD, DMASS, MASS_THR (where the thrust channel has a
+    /// mass) and MASS_EKF of the latest estimate, MASS_EKF last (a ground
+    /// station may take it as the end of a set); NaN once
     /// when stale, then nothing until data returns.
     async fn values(&mut self, system: u8, time_boot_ms: u32, stale: bool) {
         let Some(out) = self.latest.clone() else {
@@ -132,8 +133,8 @@ impl Publisher {
             ("MASS", out.mass.map(|m| m.mass)),
             ("MASS_SD", out.mass.map(|m| m.sd())),
             ("DMASS", out.change_kg),
-            ("MASS_EKF", out.mass_ekf.map(|m| m.mass)),
             ("MASS_THR", out.mass_thrust.map(|m| m.mass)),
+            ("MASS_EKF", out.mass_ekf.map(|m| m.mass)),
         ];
         for (name, v) in values {
             if let Some(v) = v {

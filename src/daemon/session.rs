@@ -13,6 +13,7 @@ use super::received::Received;
 use super::report::Report;
 use super::signing::Verdict;
 use super::status::{Status, StatusFile};
+use super::thrust_watch::ThrustWatch;
 use super::udp;
 use super::vehicle::VehicleState;
 use crate::config::{Config, ImuSource, LandAction};
@@ -54,6 +55,8 @@ pub(super) struct Session {
     publisher: Publisher,
     /// Every counter of the status file (and of the [`Report`] at the end).
     status: Status,
+    /// Whether the thrust channel sees its streams.
+    thrust: ThrustWatch,
     /// Frames received and used, per message id (into `status.messages`).
     frames: IdCounts,
     /// The message ids' names.
@@ -82,6 +85,7 @@ impl Session {
         let now = Instant::now();
         Self {
             next_log: now + Duration::from_secs_f64(cfg.daemon.log_interval_s),
+            thrust: ThrustWatch::new(cfg.estimator.thrust_channel, now),
             cfg,
             ingest,
             handover,
@@ -322,6 +326,7 @@ impl Session {
         match ev {
             EstimatorEvent::Output(out, arrived) => {
                 self.count_alerts(&out);
+                self.status.change(&out);
                 for a in &out.alerts {
                     self.publisher
                         .text(system, a.severity, a.text.clone())
@@ -333,6 +338,11 @@ impl Session {
                         self.publisher.send(t.0, &encode::nav_land(t)).await;
                         self.vehicle.land_sent = true;
                     }
+                }
+                if let Some(c) = out.change.filter(|_| self.thrust.status().enabled) {
+                    // which channel decided: a ground station sees only texts and values
+                    let text = format!("Change decided by {}", channel_name(c.channel));
+                    self.publisher.text(system, Severity::Info, text).await;
                 }
                 if !out.alerts.is_empty() {
                     // from the arrival of the sample whose re-solve raised
@@ -355,6 +365,7 @@ impl Session {
     pub fn record_late(&mut self, ev: EstimatorEvent) {
         if let EstimatorEvent::Output(out, _) = ev {
             self.count_alerts(&out);
+            self.status.change(&out);
             self.keep_latest(out);
         }
     }
@@ -392,14 +403,15 @@ impl Session {
         if self.vehicle.imu_went_quiet(now, self.started, no_imu) {
             self.status.no_imu_events += 1;
             tracing::warn!("no IMU data");
-            let system = self.vehicle.id.map(|v| v.system);
-            self.publisher
-                .text(
-                    system,
-                    Severity::Warning,
-                    "Mass estimator: no IMU data".into(),
-                )
-                .await;
+            self.warn_pilot("Mass estimator: no IMU data").await;
+        }
+        let imu = self.vehicle.imu_current(now, no_imu);
+        if self
+            .thrust
+            .update(now, &self.ingest.vertical.counters, imu, no_imu)
+        {
+            tracing::warn!("no thrust data: the thrust channel's streams stopped");
+            self.warn_pilot("Mass estimator: no thrust data").await;
         }
         if let Some(v) = self.vehicle.id {
             let beat = self
@@ -424,6 +436,14 @@ impl Session {
                 "counters"
             );
         }
+    }
+
+    /// A WARNING to the pilot about the estimator's inputs (not an alert).
+    async fn warn_pilot(&mut self, text: &str) {
+        let system = self.vehicle.id.map(|v| v.system);
+        self.publisher
+            .text(system, Severity::Warning, text.into())
+            .await;
     }
 
     /// The vehicle's link, named in the log.
@@ -476,6 +496,16 @@ impl Session {
         s.stale = self.vehicle.stale;
         s.send_errors = self.publisher.send_errors;
         s.set_estimate(self.publisher.latest.as_ref());
+        s.thrust_channel = self.thrust.status();
+    }
+}
+
+/// A channel as a pilot reads it.
+fn channel_name(c: crate::pipeline::Channel) -> &'static str {
+    match c {
+        crate::pipeline::Channel::Drag => "the drag channel",
+        crate::pipeline::Channel::Thrust => "the thrust channel",
+        crate::pipeline::Channel::Both => "both channels",
     }
 }
 

@@ -1,10 +1,11 @@
 //! The status file: the counters of a replay summary and the latest
 //! estimate, as JSON rewritten (atomically) every second.
 
+use super::thrust_watch::ThrustChannelStatus;
 use crate::detect::Alert;
 use crate::ingest::SampleCounters;
 use crate::logs::RecordStats;
-use crate::pipeline::Output;
+use crate::pipeline::{Channel, Output};
 use serde::Serialize;
 use std::path::Path;
 
@@ -28,6 +29,19 @@ pub struct Estimate {
     /// a land-now decision.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<&'static str>,
+}
+
+/// A change of mass as the status file says it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ChangeSeen {
+    /// Its estimated time, s of sensor time.
+    pub t_s: f64,
+    /// When it was decided, s of sensor time.
+    pub detected_t_s: f64,
+    /// Which channel decided it: `drag`, `thrust` or `both`.
+    pub channel: Channel,
+    /// The size, kg (with a calibration).
+    pub delta_kg: Option<f64>,
 }
 
 /// Everything the status file says.
@@ -74,6 +88,10 @@ pub struct Status {
     pub alert_delay_ms_max: f64,
     /// The latest estimate.
     pub estimate: Option<Estimate>,
+    /// The thrust channel: on or not, its inputs counted, stale.
+    pub thrust_channel: ThrustChannelStatus,
+    /// The last change of mass decided, and which channel decided it.
+    pub last_change: Option<ChangeSeen>,
     /// The last alerts published (at most [`RECENT_ALERTS`]), oldest
     /// first; `t_s` is sensor time, as a replay's `alerts[].sensor_t_s`.
     pub recent_alerts: Vec<Alert>,
@@ -102,6 +120,18 @@ impl Status {
             self.recent_alerts.remove(0);
         }
         self.recent_alerts.push(a.clone());
+    }
+
+    /// Keeps the change `out` decided, if any.
+    pub fn change(&mut self, out: &Output) {
+        if let Some(c) = out.change {
+            self.last_change = Some(ChangeSeen {
+                t_s: c.t_s,
+                detected_t_s: c.detected_t_s,
+                channel: c.channel,
+                delta_kg: c.delta.map(|d| d.mass),
+            });
+        }
     }
 
     /// Takes the latest pipeline output.

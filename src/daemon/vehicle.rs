@@ -48,6 +48,11 @@ impl VehicleState {
         self.last_imu = Some(now);
     }
 
+    /// An IMU sample arrived within `timeout`.
+    pub fn imu_current(&self, now: Instant, timeout: Duration) -> bool {
+        self.last_imu.is_some_and(|t| now - t <= timeout)
+    }
+
     /// True once when the heartbeat has been missing for `timeout`.
     pub fn link_lost(&mut self, now: Instant, timeout: Duration) -> bool {
         let lost = self.link_up && self.last_heard.is_some_and(|t| now - t > timeout);

@@ -1,17 +1,22 @@
 //! The demo's ground station: what a GCS shows of the daemon (its
 //! STATUSTEXTs and NAMED_VALUE_FLOATs, one line a second of flight), and
-//! the autopilot's side of the stream requests (each one acknowledged).
+//! the autopilot's side of the link ([`Autopilot`]: stream requests
+//! acknowledged and kept, parameter reads answered).
 
-use super::vehicle::{Sender, VEHICLE};
+use super::autopilot::Autopilot;
+use super::vehicle::{Sender, answer};
 use crate::daemon::link::Conn;
-use crate::mavlink::dialect::{COMMAND_ACK_DATA, MavCmd, MavMessage, MavResult};
+use crate::mavlink::dialect::{MavCmd, MavMessage, MavResult};
 use ::mavlink::{AsyncMavConnection, Message};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use tokio::sync::watch;
 
-/// The published values, in the order a line shows them.
-pub const VALUES: [&str; 4] = ["MASS", "MASS_SD", "DMASS", "MASS_EKF"];
+/// The published values, in the order a line shows them; the daemon
+/// sends MASS_EKF last of a set, so it ends a line.
+pub const VALUES: [&str; 5] = ["MASS", "MASS_SD", "DMASS", "MASS_EKF", "MASS_THR"];
+/// MASS_EKF's place in [`VALUES`].
+const LAST: usize = 3;
 
 /// What the ground station has seen.
 #[derive(Debug, Clone, Default)]
@@ -40,13 +45,16 @@ pub struct Station {
     pub truth: Arc<AtomicU64>,
     /// Where lines go.
     pub print: Arc<dyn Fn(String) + Send + Sync>,
+    /// The vehicle's autopilot (answers the daemon's requests).
+    pub autopilot: Arc<Autopilot>,
 }
 
 /// Runs until aborted.
 pub async fn run(st: Station, seen: watch::Sender<Seen>) {
     let mut tx = Sender::new(st.conn.clone());
-    let mut values: [Option<f32>; 4] = [None; 4];
+    let mut values: [Option<f32>; 5] = [None; 5];
     let mut last_line = f64::NEG_INFINITY;
+    let mut params_said = false;
     loop {
         let Ok((h, msg)) = st.conn.recv().await else {
             continue;
@@ -55,7 +63,7 @@ pub async fn run(st: Station, seen: watch::Sender<Seen>) {
         if h.component_id != st.daemon_component && !matches!(msg, MavMessage::COMMAND_LONG(_)) {
             continue;
         }
-        match msg {
+        match &msg {
             MavMessage::HEARTBEAT(_) => seen.send_modify(|s| s.daemon_heartbeats += 1),
             MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_USER_1 => {
                 (st.print)(format!(
@@ -74,11 +82,17 @@ pub async fn run(st: Station, seen: watch::Sender<Seen>) {
                     "vehicle: asked for {name} at {:.0} Hz: accepted",
                     1e6 / f64::from(c.param2.max(1.0))
                 ));
-                let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
-                    command: c.command,
-                    result: MavResult::MAV_RESULT_ACCEPTED,
-                });
-                let _ = tx.send(VEHICLE, &ack).await;
+                answer(&mut tx, &st.autopilot, &msg).await;
+            }
+            MavMessage::PARAM_REQUEST_READ(_) => {
+                if !std::mem::replace(&mut params_said, true) {
+                    (st.print)(
+                        "vehicle: asked for the thrust curve's parameters (PARAM_REQUEST_READ): \
+                         answering those an ArduCopter has"
+                            .into(),
+                    );
+                }
+                answer(&mut tx, &st.autopilot, &msg).await;
             }
             MavMessage::STATUSTEXT(txt) => {
                 let text = txt.text.to_str().unwrap_or("?").to_string();
@@ -100,10 +114,14 @@ pub async fn run(st: Station, seen: watch::Sender<Seen>) {
                 if let Some(i) = i {
                     values[i] = Some(v.value);
                 }
-                if i == Some(3) && t - last_line >= 1.0 {
-                    last_line = t;
-                    let truth = f64::from_bits(st.truth.load(Ordering::Relaxed));
-                    (st.print)(line(t, &values, truth));
+                if i == Some(LAST) {
+                    if t - last_line >= 1.0 {
+                        last_line = t;
+                        let truth = f64::from_bits(st.truth.load(Ordering::Relaxed));
+                        (st.print)(line(t, &values, truth));
+                    }
+                    // a value not sent in the next set is not shown
+                    values = [None; 5];
                 }
             }
             _ => {}
@@ -111,14 +129,15 @@ pub async fn run(st: Station, seen: watch::Sender<Seen>) {
     }
 }
 
-fn line(t: f64, v: &[Option<f32>; 4], truth: f64) -> String {
+fn line(t: f64, v: &[Option<f32>; 5], truth: f64) -> String {
     let f = |v: Option<f32>, sign: bool| match v {
         Some(x) if sign => format!("{x:+.4}"),
         Some(x) => format!("{x:.4}"),
         None => "-".into(),
     };
+    let thrust = v[4].map_or_else(String::new, |m| format!("  MASS_THR {}", f(Some(m), false)));
     format!(
-        "{t:>7.1} s  MASS {} kg  MASS_SD {}  DMASS {}  MASS_EKF {}   (truth {truth:.3})",
+        "{t:>7.1} s  MASS {} kg  MASS_SD {}  DMASS {}  MASS_EKF {}{thrust}   (truth {truth:.3})",
         f(v[0], false),
         f(v[1], false),
         f(v[2], true),

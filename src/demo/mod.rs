@@ -5,7 +5,15 @@
 //! the reference mass; it flies it, then flies 60 s picking up 127 g at
 //! 25 s. What the daemon publishes comes out as a ground station shows it,
 //! one line at a time through `print`.
+//!
+//! The simulated vehicle streams the thrust channel's messages as an
+//! ArduCopter does (whatever the daemon's configuration), and the demo
+//! runs the daemon with `estimator.thrust_channel` on, unless
+//! [`DemoOptions::thrust`] is false: its vehicle's motors follow the model
+//! the channel assumes. On real vehicles the default stays off
+//! (docs/thrust.md), and the demo says so.
 
+pub mod autopilot;
 pub mod ground_station;
 pub mod vehicle;
 
@@ -21,7 +29,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 use thiserror::Error;
 use tokio::sync::watch;
-use vehicle::{GCS, Sender, VEHICLE, calibration_command, fly};
+use vehicle::{GCS, Sender, VEHICLE, autopilot, calibration_command, fly, with_thrust_channel};
 
 /// The payload the second flight picks up.
 pub const PAYLOAD: PayloadStep = PayloadStep {
@@ -38,6 +46,19 @@ const EXPLAIN: &str =
   After a pick-up MASS stays on the old mass until the change is decided (about 10 s: the
   change test waits for enough evidence), then moves at once to the new one; MASS_EKF drifts
   towards it meanwhile.";
+/// The columns and texts of the thrust channel, said once when it is on.
+const EXPLAIN_THRUST: &str =
+    "  MASS_THR  the thrust channel's mass, kg, once it decided a payload: the mass before it
+            times the step in motor command per vertical specific force
+  With the thrust channel a pick-up is seen within a second or two; the text after a
+  change says which channel decided it.";
+/// What the demo says when it runs the daemon with the thrust channel off.
+const THRUST_OFF: &str = "thrust channel: off (--no-thrust; as on a real vehicle by default): \
+     the drag channel decides alone; the vehicle still streams its motor outputs";
+/// What the demo says when it runs the daemon with the thrust channel on.
+const THRUST_ON: &str = "thrust channel: on for this simulated vehicle (estimator.thrust_channel = true: \
+     motor outputs at 25 Hz against the vertical specific force);\n  off by default on real \
+     vehicles (docs/thrust.md); --no-thrust shows the drag channel alone";
 
 /// Time on the ground before each take-off, s.
 const GROUND_S: f64 = 5.0;
@@ -74,6 +95,8 @@ pub struct DemoOptions {
     pub speed: f64,
     /// Seed of the simulated flights.
     pub seed: u64,
+    /// Run the daemon with the thrust channel on.
+    pub thrust: bool,
     /// Where the lines go.
     pub print: Arc<dyn Fn(String) + Send + Sync>,
 }
@@ -93,6 +116,7 @@ pub async fn run(mut cfg: Config, opts: DemoOptions) -> Result<DemoReport, DemoE
     // the vehicle flies faster than real time: the UDP link is read as
     // often in flight time as a real one is
     cfg.daemon.udp_drain_ms = ((cfg.daemon.udp_drain_ms as f64 / opts.speed).round() as u64).max(1);
+    cfg.estimator.thrust_channel = opts.thrust;
     let dir = std::env::temp_dir().join(format!("massest-demo-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(io("creating the demo's directory"))?;
     let socket = std::net::UdpSocket::bind("127.0.0.1:0").map_err(io("binding a loopback port"))?;
@@ -106,6 +130,7 @@ pub async fn run(mut cfg: Config, opts: DemoOptions) -> Result<DemoReport, DemoE
         cfg.estimator.window_s,
         opts.speed
     ));
+    print(if opts.thrust { THRUST_ON } else { THRUST_OFF }.to_string());
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let dopts = DaemonOptions {
         config: cfg,
@@ -125,6 +150,11 @@ pub async fn run(mut cfg: Config, opts: DemoOptions) -> Result<DemoReport, DemoE
     let clock = Arc::new(AtomicU64::new(0));
     let (seen_tx, mut seen_rx) = watch::channel(Seen::default());
     let truth = Arc::new(AtomicU64::new(m_ref.to_bits()));
+    let log = LogOptions {
+        ground_s: GROUND_S,
+        ..LogOptions::default()
+    };
+    let autopilot = autopilot(&log);
     let gcs = tokio::spawn(ground_station::run(
         Station {
             conn: conn.clone(),
@@ -133,14 +163,11 @@ pub async fn run(mut cfg: Config, opts: DemoOptions) -> Result<DemoReport, DemoE
             ground_s: GROUND_S,
             truth: truth.clone(),
             print: print.clone(),
+            autopilot: autopilot.clone(),
         },
         seen_tx,
     ));
     let mut tx = Sender::new(conn.clone());
-    let log = LogOptions {
-        ground_s: GROUND_S,
-        ..LogOptions::default()
-    };
 
     // be heard, then the ground station's command
     let heard = async {
@@ -169,10 +196,10 @@ pub async fn run(mut cfg: Config, opts: DemoOptions) -> Result<DemoReport, DemoE
     print(format!(
         "\nflight 1: calibration flight at {m_ref:.3} kg, 55 s, roll and pitch manoeuvres"
     ));
-    let mut cal = Scenario::paper(m_ref, opts.seed);
+    let mut cal = with_thrust_channel(Scenario::paper(m_ref, opts.seed));
     cal.pitch = true;
     clock.store(0, Ordering::Relaxed);
-    fly(&mut tx, &cal, &log, opts.speed, &clock)
+    fly(&mut tx, &autopilot, &cal, &log, opts.speed, &clock)
         .await
         .map_err(io("flying the calibration flight"))?;
     wait_for(&mut seen_rx, |s| s.calibrated, "the calibration").await?;
@@ -182,7 +209,11 @@ pub async fn run(mut cfg: Config, opts: DemoOptions) -> Result<DemoReport, DemoE
         PAYLOAD.kg, PAYLOAD.at_s
     ));
     print(EXPLAIN.to_string());
-    let mut s = Scenario::paper(m_ref, opts.seed.wrapping_add(1)).with_duration(60.0);
+    if opts.thrust {
+        print(EXPLAIN_THRUST.to_string());
+    }
+    let mut s =
+        with_thrust_channel(Scenario::paper(m_ref, opts.seed.wrapping_add(1)).with_duration(60.0));
     s.pitch = true;
     s.payload = Some(PAYLOAD);
     clock.store(0, Ordering::Relaxed);
@@ -200,7 +231,7 @@ pub async fn run(mut cfg: Config, opts: DemoOptions) -> Result<DemoReport, DemoE
             tokio::time::sleep(Duration::from_millis(5)).await;
         }
     });
-    fly(&mut tx, &s, &log, opts.speed, &clock)
+    fly(&mut tx, &autopilot, &s, &log, opts.speed, &clock)
         .await
         .map_err(io("flying the second flight"))?;
     watcher.abort();

@@ -48,6 +48,34 @@ pub fn curve_params(curve: &ThrustCurve, motors: u8) -> [(&'static str, f32); 7]
     ]
 }
 
+/// The value an ArduCopter flying `curve` on `motors` motors answers a
+/// PARAM_REQUEST_READ of `name` with: [`curve_params`], MOT_BAT_VOLT_MIN
+/// (0: ArduCopter's default, no voltage compensation floor) and
+/// SERVOn_FUNCTION (33 + n - 1 for the motors on servos 1 to `motors`, 0
+/// for the others); None for a name it does not have (ArduPilot then
+/// sends nothing).
+pub fn param_value(curve: &ThrustCurve, motors: u8, name: &str) -> Option<f32> {
+    if let Some((_, v)) = curve_params(curve, motors)
+        .into_iter()
+        .find(|(n, _)| *n == name)
+    {
+        return Some(v);
+    }
+    if name == "MOT_BAT_VOLT_MIN" {
+        return Some(0.0);
+    }
+    let n: u8 = name
+        .strip_prefix("SERVO")?
+        .strip_suffix("_FUNCTION")?
+        .parse()
+        .ok()?;
+    match n {
+        1..=16 if n <= motors => Some(f32::from(32 + n)),
+        1..=16 => Some(0.0),
+        _ => None,
+    }
+}
+
 /// The PARAM_VALUE messages of [`curve_params`].
 pub fn param_messages(curve: &ThrustCurve, motors: u8) -> impl Iterator<Item = MavMessage> {
     let params = curve_params(curve, motors);
