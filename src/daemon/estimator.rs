@@ -71,9 +71,11 @@ pub fn run(
     setup: EstimatorSetup,
 ) {
     let mut driver = Driver::new(setup.driver.clone(), setup.calibration.as_ref());
+    let block_s = setup.driver.pipeline.thrust.block_s;
     let send = |e: EstimatorEvent| {
         let _ = events.send(e);
     };
+    let mut last_s = None;
     loop {
         let Some(work) = mailbox.pop(Duration::from_secs(5)) else {
             continue;
@@ -82,6 +84,7 @@ pub fn run(
             Work::Stop => break,
             Work::Samples(batch) => {
                 for (s, arrived) in batch {
+                    last_s = Some(s.sensor_s);
                     for ev in driver.feed(Input::Sample(s)) {
                         handle(ev, arrived, &setup, &send);
                     }
@@ -93,8 +96,26 @@ pub fn run(
                 }
             }
         }
-        next.set(driver.next_decision_s());
+        next.set(next_decision_s(&driver, block_s, last_s));
     }
+}
+
+/// The sensor time of the next decision of either channel: the drag
+/// tracker's block end, or, where the pipeline runs the thrust channel,
+/// the end of its block after the last sample `last_s` if sooner. Its
+/// blocks lie on a grid of `block_s` (a sample at `t` is in block
+/// `floor(t / block_s)`), so the block closes at the first sample at or
+/// after `(floor(last_s / block_s) + 1) block_s`. Without this the thrust
+/// channel's decisions (every 0.5 s) waited for the drag channel's (about
+/// every second) before they were handed over: alerts up to 1 s late.
+fn next_decision_s(driver: &Driver, block_s: f64, last_s: Option<f64>) -> Option<f64> {
+    let drag = driver.next_decision_s()?;
+    let thrust = driver
+        .pipeline()
+        .and_then(|p| p.thrust())
+        .and(last_s)
+        .map(|t| ((t / block_s).floor() + 1.0) * block_s);
+    Some(thrust.map_or(drag, |t| t.min(drag)))
 }
 
 fn handle(ev: Event, arrived: Instant, setup: &EstimatorSetup, send: &impl Fn(EstimatorEvent)) {
