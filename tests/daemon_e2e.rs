@@ -602,15 +602,16 @@ async fn thrust_channel_streams_reach_the_estimator_and_their_loss_is_said() {
         let last = thr.last().unwrap().1;
         assert!((last - 0.582).abs() < 0.02, "MASS_THR {last}");
     }
+    // the status file once both flights' samples are counted
+    let flown = (cal.n + s.n) as u64;
     let st = status.clone();
-    h.until("the status file's vertical samples", 30, move |_| {
-        status_json(&st)["thrust_channel"]["vertical_samples"]
-            .as_u64()
-            .is_some_and(|n| n > 20_000)
+    h.until("the status file's flight samples", 30, move |_| {
+        status_json(&st)["samples"]["used"].as_u64() == Some(flown)
     })
     .await;
     let v = status_json(&status);
     let thr = &v["thrust_channel"];
+    assert_eq!(thr["vertical_samples"].as_u64(), Some(flown), "{thr}");
     assert_eq!(thr["enabled"], true, "{thr}");
     assert_eq!(thr["stale"], false, "{thr}");
     // 25 Hz asked of a 50 Hz log over 2 flights of 65 s, with the ground
