@@ -1,6 +1,7 @@
 //! The thrust channel's settings, with their units, defaults and ranges,
 //! checked once in [`ThrustConfig::validate`].
 
+use super::phase::PhaseLimits;
 use crate::error::{EstimateError, Result};
 use crate::thrust_curve::ThrustCurve;
 use serde::{Deserialize, Serialize};
@@ -33,7 +34,9 @@ pub struct ThrustConfig {
     /// Reference blocks before a candidate, at most, >= `min_before`.
     pub ref_blocks: usize,
     /// The smallest step of `ln m` the change test on `y` decides, 0 to 0.2
-    /// (the model's own error on climbs is a few %).
+    /// (the model's own error on climbs and manoeuvres: a few % in
+    /// simulation, up to 10 % on the real flights; a +55 g payload on the
+    /// 0.455 kg vehicle is 0.114).
     pub min_change: f64,
     /// False alarms per flight hour of each change test, > 0.
     pub false_alarms_per_hour: f64,
@@ -43,6 +46,8 @@ pub struct ThrustConfig {
     pub beta_prior_sd: f64,
     /// Prior sd of the voltage exponent about the curve's, > 0.
     pub exponent_prior_sd: f64,
+    /// The flight-phase gate on blocks ([`super::phase`]), each limit > 0.
+    pub phase: PhaseLimits,
 }
 
 impl Default for ThrustConfig {
@@ -59,11 +64,12 @@ impl Default for ThrustConfig {
             min_after: 2,
             min_before: 10,
             ref_blocks: 40,
-            min_change: 0.035,
+            min_change: 0.1,
             false_alarms_per_hour: 0.01,
             sd_floor: 0.004,
             beta_prior_sd: 0.1,
             exponent_prior_sd: 0.5,
+            phase: PhaseLimits::default(),
         }
     }
 }
@@ -79,7 +85,8 @@ impl ThrustConfig {
 
     /// Refuses a setting outside its range, naming it.
     pub fn validate(&self) -> Result<()> {
-        let checks: [(&str, bool); 13] = [
+        let ph = &self.phase;
+        let checks: [(&str, bool); 14] = [
             ("min_change", (0.0..=0.2).contains(&self.min_change)),
             ("block_s", (0.1..=5.0).contains(&self.block_s)),
             ("holdoff_s", (0.0..=60.0).contains(&self.holdoff_s)),
@@ -105,6 +112,18 @@ impl ThrustConfig {
             ("sd_floor", self.sd_floor > 0.0),
             ("beta_prior_sd", self.beta_prior_sd > 0.0),
             ("exponent_prior_sd", self.exponent_prior_sd > 0.0),
+            (
+                "phase",
+                [
+                    ph.max_block_accel,
+                    ph.max_command_drop,
+                    ph.max_command_rise,
+                    ph.settle_band,
+                    ph.max_command_step,
+                ]
+                .iter()
+                .all(|v| *v > 0.0),
+            ),
         ];
         let curve_ok = self.curve.spin_max > self.curve.spin_min
             && (0.0..=1.0).contains(&self.curve.expo)

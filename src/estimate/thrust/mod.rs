@@ -44,8 +44,9 @@
 //!   descending) and the vertical drag `d_z`: a term `k w` in a climb rate
 //!   `w` integrated from `f_z` ([`curve_fit`]); what is left is part of `e`,
 //!   which the change test's measured contrasts carry ([`contrast`]), and
-//!   the test decides only steps above `min_change` (3.5 %), the size of
-//!   a climb's excursion.
+//!   the test decides only steps above `min_change` (10 %: a climb's or a
+//!   manoeuvre's excursion on the real flights, where the climb rate
+//!   integrated from `f_z` leaks away on a sustained climb).
 //! - **Vibration aliasing**: block means; the residual scale is measured,
 //!   not assumed.
 //! - **Motor lag** (20 to 50 ms): thrust follows the command late; at
@@ -62,7 +63,9 @@
 //!
 //! # The parts
 //!
-//! [`gate`] (which samples count) -> [`blocks`] (block means) ->
+//! [`gate`] (which samples count) -> [`blocks`] (block means) -> [`phase`]
+//! (which blocks are free flight: not the spool-up, the touchdown, a
+//! punch-out) ->
 //! [`curve_fit`] (`beta`, `p`, `k` and the levels) -> [`track`] (the relative
 //! mass per block with its sd) -> [`shift`] (the change test on `y`, its
 //! scale from [`contrast`]) and
@@ -85,6 +88,7 @@ pub mod curve_fit;
 pub mod gate;
 pub mod imbalance;
 pub mod noise;
+pub mod phase;
 pub mod shift;
 pub mod track;
 pub mod tracker;

@@ -22,6 +22,7 @@ use super::curve_fit::{CLIMB_TAU_S, CurveFit, CurveParams, INFLOW_PRIOR_SD, Mome
 use super::gate::{GateCounts, ThrustGate};
 use super::imbalance::{ThrustLossEvidence, deviations, evidence, rms, scan_motors};
 use super::noise::{BlockNoise, NoiseLearner};
+use super::phase::{PhaseCounts, PhaseGate};
 use super::shift::{Shift, ShiftScan, relocate};
 use super::track::{block_ratio, level_ratio, log_ratio, ratio_of_log};
 use crate::drag_law::MassEstimate;
@@ -100,7 +101,11 @@ pub struct ThrustOutput {
     pub imbalance_rms: Option<f64>,
     /// The scan of the motors' shares.
     pub imbalance: Option<ThrustLossEvidence>,
-    /// An imbalance change decided at this block.
+    /// An imbalance change decided at this block, or within the change
+    /// test's window before the change in `y` decided at this block (one
+    /// event: the phase gate and the smallest change worth deciding can
+    /// put the `y` decision a few blocks after the motors'; `imbalance` is
+    /// then that change's evidence refined since).
     pub imbalance_change: bool,
     /// The last decided imbalance change, refined as its regime grows:
     /// each motor's mean share since against before, the motor that moved
@@ -127,6 +132,7 @@ pub struct ThrustTracker {
     y_threshold: f64,
     calibration: Option<ThrustCalibration>,
     gate: ThrustGate,
+    phase: PhaseGate,
     builder: BlockBuilder,
     fit: CurveFit,
     y_noise: NoiseLearner,
@@ -137,6 +143,7 @@ pub struct ThrustTracker {
     y_start: u64,
     imb_start: u64,
     imb_before: Option<([f64; MAX_MOTORS], usize)>,
+    imb_decided: Option<u64>,
     reference: Option<Moments>,
     before_change: Option<Moments>,
     last_ln_v: f64,
@@ -159,6 +166,7 @@ impl ThrustTracker {
             scan,
             calibration: None,
             gate: ThrustGate::new(cfg),
+            phase: PhaseGate::new(cfg.phase, cfg.block_s),
             builder: BlockBuilder::new(cfg.block_s, cfg.min_block_share),
             fit: CurveFit::new(beta, p),
             y_noise: NoiseLearner::new(Y_NOISE_PRIOR, cfg.sd_floor),
@@ -169,6 +177,7 @@ impl ThrustTracker {
             y_start: 0,
             imb_start: 0,
             imb_before: None,
+            imb_decided: None,
             reference: None,
             before_change: None,
             last_ln_v: 0.0,
@@ -205,6 +214,11 @@ impl ThrustTracker {
     /// The gate's counts.
     pub fn gate_counts(&self) -> GateCounts {
         self.gate.counts()
+    }
+
+    /// The flight-phase gate's counts of blocks.
+    pub fn phase_counts(&self) -> PhaseCounts {
+        self.phase.counts()
     }
 
     /// The threshold of the change test on `y`.
@@ -256,12 +270,14 @@ impl ThrustTracker {
         self.y_start = self.next_index;
         self.imb_start = self.next_index;
         self.imb_before = None;
+        self.imb_decided = None;
         self.reference = None;
         self.before_change = None;
         self.last_learned = None;
         self.climb = 0.0;
         self.f_ref = None;
         self.learned.clear();
+        self.phase.new_segment();
         self.motor_noise.iter_mut().for_each(NoiseLearner::restart);
     }
 
@@ -286,6 +302,9 @@ impl ThrustTracker {
 
     fn on_block(&mut self, b: Block) -> Option<ThrustOutput> {
         let point = self.point_of(&b);
+        if !self.phase.accept(&b) {
+            return None;
+        }
         if !(point.x1.is_finite() && point.x2.is_finite() && point.z.is_finite()) {
             return None;
         }
@@ -324,6 +343,26 @@ impl ThrustTracker {
             self.motor_noise.iter_mut().for_each(NoiseLearner::restart);
         }
         let imbalance_since = self.imbalance_since(n);
+        if imbalance_change {
+            self.imb_decided = Some(index);
+        }
+        // the motors' change explains at least half of the step in y, with its sign
+        let explains = |e: &ThrustLossEvidence, c: &ThrustChange| {
+            let d = c.log_change.mean;
+            e.explained_log_change * d > 0.0 && e.explained_log_change.abs() >= 0.5 * d.abs()
+        };
+        let joint = !imbalance_change
+            && self
+                .imb_decided
+                .is_some_and(|k| index - k <= self.cfg.window_blocks as u64)
+            && change
+                .zip(imbalance_since)
+                .is_some_and(|(c, e)| explains(&e, &c));
+        let (imbalance, imbalance_change) = if joint {
+            (imbalance_since.or(imbalance), true)
+        } else {
+            (imbalance, imbalance_change)
+        };
         let level = self.level();
         let reference = self.reference.unwrap_or(*self.fit.current());
         let has_ref = reference.count() > 0;

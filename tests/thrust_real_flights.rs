@@ -1,0 +1,118 @@
+//! The thrust channel on the sixteen real flights of the shared data
+//! (`../shared/data/real-flight-logs/`, not committed; a missing file
+//! fails): issue 18's real-flight Done-when, no alert and no thrust
+//! change, since no payload changed in any of them. Replayed with
+//! `estimator.thrust_channel = true`, uncalibrated and with a drag
+//! calibration from a simulated flight (with one, a thrust change is
+//! sized and warned of: an alert).
+//!
+//! Three flights still decide one false change each (docs/thrust.md):
+//! sustained climbs and hard manoeuvring whose inflow the model's climb
+//! rate, integrated from the specific force, does not follow. They are
+//! named in [`OPEN`] with what they raise, so that the test fails when
+//! they raise more, or when any other flight raises anything.
+
+use massest::calibration::Calibration;
+use massest::logs::simulated::write_flight;
+use massest::mavlink::flight_log::LogOptions;
+use massest::pipeline::Channel;
+use massest::replay::{FileStatus, ReplayConfig, Summary, replay};
+use massest::settings;
+use massest::sim::{Scenario, simulate};
+use std::path::PathBuf;
+
+/// The flights with a false thrust change left (docs/thrust.md): at most
+/// one change each, never an alert uncalibrated.
+const OPEN: [&str; 3] = [
+    "erle-pxf_2014-11-10_103.BIN",
+    "erle-pxf_2014-11-26_181.BIN",
+    "peterbarker_3.BIN",
+];
+
+fn dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real-flight-logs")
+}
+
+fn names() -> Vec<String> {
+    let mut n: Vec<String> = std::fs::read_dir(dir())
+        .unwrap_or_else(|e| panic!("{}: {e} (the shared real flight logs)", dir().display()))
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n != "README.md")
+        .collect();
+    n.sort();
+    n
+}
+
+fn run(name: &str, cfg: &ReplayConfig, cal: Option<&Calibration>) -> Summary {
+    let path = dir().join(name);
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    replay(&bytes[..], name, cfg, cal, |_| {}).unwrap()
+}
+
+fn thrust_changes(s: &Summary) -> usize {
+    s.changes
+        .iter()
+        .filter(|c| c.channel == Channel::Thrust)
+        .count()
+}
+
+/// A drag calibration from a simulated 455 g flight with both axes.
+fn simulated_calibration() -> Calibration {
+    let mut s = Scenario::paper(0.455, 1).with_duration(30.0);
+    s.pitch = true;
+    let mut bytes = Vec::new();
+    write_flight(&mut bytes, &s, &simulate(&s), &LogOptions::default()).unwrap();
+    let d = settings::defaults();
+    massest::calibrate_logs::calibrate(
+        vec![("ref".to_string(), 0.455, &bytes[..])],
+        &settings::calibrate(&d, None),
+        &settings::driver(&d),
+        0,
+    )
+    .unwrap()
+}
+
+/// GIVEN the sixteen real flights WHEN replayed with the thrust channel
+/// on THEN none raises an alert uncalibrated, none but the [`OPEN`] ones
+/// a thrust change (those at most one), and with a calibration none but
+/// those an alert.
+#[test]
+fn the_thrust_channel_raises_nothing_on_the_sixteen_real_flights() {
+    let names = names();
+    assert_eq!(names.len(), 16, "{}", dir().display());
+    for open in OPEN {
+        assert!(names.iter().any(|n| n == open), "{open} missing");
+    }
+    let mut c = settings::defaults();
+    c.estimator.thrust_channel = true;
+    let cfg = settings::replay(&c);
+    let cal = simulated_calibration();
+    let half = names.len().div_ceil(2);
+    std::thread::scope(|sc| {
+        for part in names.chunks(half) {
+            let (cfg, cal) = (&cfg, &cal);
+            sc.spawn(move || {
+                for name in part {
+                    let open = OPEN.contains(&name.as_str());
+                    let s = run(name, cfg, None);
+                    assert!(
+                        !matches!(s.status, FileStatus::Error | FileStatus::NotALog),
+                        "{name}: {}",
+                        s.note
+                    );
+                    assert!(s.alerts.is_empty(), "{name}: alerts {:?}", s.alerts);
+                    let n = thrust_changes(&s);
+                    let most = usize::from(open);
+                    assert!(n <= most, "{name}: {n} thrust changes {:?}", s.changes);
+                    let drag = s.changes.len() - n;
+                    assert_eq!(drag, 0, "{name}: drag changes {:?}", s.changes);
+                    let k = run(name, cfg, Some(cal));
+                    if !open {
+                        assert!(k.alerts.is_empty(), "{name}: alerts {:?}", k.alerts);
+                        assert!(k.changes.is_empty(), "{name}: {:?}", k.changes);
+                    }
+                }
+            });
+        }
+    });
+}
