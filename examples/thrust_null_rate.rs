@@ -14,7 +14,9 @@
 //! The tracker runs at the pipeline's share of the configured false-alarm
 //! rate (`alerts.false_alarms_per_hour / 2`: the drag channel has the
 //! other half). "changes" counts the change test on `y` (a payload or a
-//! thrust loss to the decider), "motors" the imbalance test's decisions.
+//! thrust loss to the decider), "motors" the imbalance test's decisions,
+//! "track z" the relative mass track's blocks against the segment's start
+//! in units of their stated sd (flat within it: an rms near 1).
 
 use massest::estimate::thrust::{ThrustConfig, ThrustTracker};
 use massest::ingest::read_log;
@@ -31,6 +33,17 @@ struct Count {
     hours: f64,
     changes: usize,
     motors: usize,
+    /// Sum of squares, count and largest `|z|` of the track's blocks,
+    /// `z = (m / m_ref - 1) / sd`: flat within the stated sd is rms 1.
+    z2: f64,
+    zn: usize,
+    zmax: f64,
+}
+
+impl Count {
+    fn z_rms(&self) -> f64 {
+        (self.z2 / self.zn.max(1) as f64).sqrt()
+    }
 }
 
 impl std::ops::Add for Count {
@@ -41,6 +54,9 @@ impl std::ops::Add for Count {
             hours: self.hours + o.hours,
             changes: self.changes + o.changes,
             motors: self.motors + o.motors,
+            z2: self.z2 + o.z2,
+            zn: self.zn + o.zn,
+            zmax: self.zmax.max(o.zmax),
         }
     }
 }
@@ -65,6 +81,12 @@ fn count(samples: impl Iterator<Item = FlightSample>) -> Count {
         if let Some(o) = t.push(&s) {
             c.changes += usize::from(o.change.is_some());
             c.motors += usize::from(o.imbalance_change);
+            if let Some(r) = o.relative_mass.filter(|r| r.var > 0.0) {
+                let z = (r.mean - 1.0) / r.var.sqrt();
+                c.z2 += z * z;
+                c.zn += 1;
+                c.zmax = c.zmax.max(z.abs());
+            }
         }
     }
     c.hours = seconds / 3600.0;
@@ -112,14 +134,16 @@ fn row(kind: &str, c: Count) {
     let (lo, hi) = interval(c.changes);
     let h = c.hours.max(1e-12);
     println!(
-        "| {kind} | {} | {:.2} | {} | {:.1} ({:.1} to {:.1}) | {} |",
+        "| {kind} | {} | {:.2} | {} | {:.1} ({:.1} to {:.1}) | {} | {:.2}, {:.1} |",
         c.flights,
         c.hours,
         c.changes,
         c.changes as f64 / h,
         lo / h,
         hi / h,
-        c.motors
+        c.motors,
+        c.z_rms(),
+        c.zmax
     );
 }
 
@@ -174,7 +198,7 @@ fn simulated(kind: &str, hours: f64, seed: u64) -> Count {
             }
             v.profile.climbs = kind == "climbs";
             s.vertical = Some(v);
-            count(simulate(&s).samples())
+            count(simulate(&s).samples().into_iter())
         })
         .reduce(Count::default, |a, b| a + b)
 }
@@ -194,8 +218,10 @@ fn main() -> anyhow::Result<()> {
         "thrust channel null rate: {} false alarms per hour stated, min_change {}",
         cfg.false_alarms_per_hour, cfg.min_change
     );
-    println!("| data | flights | hours | changes | per hour (95 %) | motors' changes |");
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "| data | flights | hours | changes | per hour (95 %) | motors' changes | track z rms, max |"
+    );
+    println!("|---|---|---|---|---|---|---|");
     let real = real_flights()?;
     let mut whole = Count::default();
     let mut half = Count::default();
@@ -203,12 +229,15 @@ fn main() -> anyhow::Result<()> {
         let c = count(samples.iter().copied());
         let [a, b] = halves(samples);
         let h = count(a.into_iter()) + count(b.into_iter());
-        if c.changes + h.changes > 0 {
-            println!(
-                "| {name} | | {:.3} | {} (halves {}) | | {} |",
-                c.hours, c.changes, h.changes, c.motors
-            );
-        }
+        println!(
+            "| {name} | | {:.3} | {} (halves {}) | | {} | {:.2}, {:.1} |",
+            c.hours,
+            c.changes,
+            h.changes,
+            c.motors,
+            c.z_rms(),
+            c.zmax
+        );
         whole = whole + c;
         half = half + Count { flights: 2, ..h };
     }
