@@ -38,6 +38,11 @@ pub struct ThrustConfig {
     /// simulation, up to 10 % on the real flights; a +55 g payload on the
     /// 0.455 kg vehicle is 0.114).
     pub min_change: f64,
+    /// The smallest step of a motor's log share about the mean the
+    /// imbalance test decides, 0 to 1 (on the real flights the shares move
+    /// by 0.1 to 0.4 in manoeuvres; a motor losing 40 % of its thrust
+    /// moves its own by 0.38 on a quad, 0.45 on an octo).
+    pub min_imbalance_change: f64,
     /// False alarms per flight hour of each change test, > 0.
     pub false_alarms_per_hour: f64,
     /// Floor of the blocks' residual sd of `y`, > 0.
@@ -65,6 +70,7 @@ impl Default for ThrustConfig {
             min_before: 10,
             ref_blocks: 40,
             min_change: 0.1,
+            min_imbalance_change: 0.15,
             false_alarms_per_hour: 0.01,
             sd_floor: 0.004,
             beta_prior_sd: 0.1,
@@ -86,8 +92,12 @@ impl ThrustConfig {
     /// Refuses a setting outside its range, naming it.
     pub fn validate(&self) -> Result<()> {
         let ph = &self.phase;
-        let checks: [(&str, bool); 14] = [
+        let checks: [(&str, bool); 15] = [
             ("min_change", (0.0..=0.2).contains(&self.min_change)),
+            (
+                "min_imbalance_change",
+                (0.0..=1.0).contains(&self.min_imbalance_change),
+            ),
             ("block_s", (0.1..=5.0).contains(&self.block_s)),
             ("holdoff_s", (0.0..=60.0).contains(&self.holdoff_s)),
             ("max_body_rate", self.max_body_rate > 0.0),

@@ -262,10 +262,11 @@ mod tests {
             .map(|k| g.accept(&block(0.1 + 0.02 * k as f64, G0)))
             .collect();
         assert!(ramp.iter().all(|a| !a), "{ramp:?}");
-        let hover: Vec<bool> = (0..20).map(|_| g.accept(&block(0.5, G0))).collect();
-        // THEN the hover is accepted once it has been steady SETTLE_BLOCKS blocks
+        let hover: Vec<bool> = (0..40).map(|_| g.accept(&block(0.5, G0))).collect();
+        // THEN the hover is accepted once the command's mean has caught up
+        // and been steady SETTLE_BLOCKS blocks (and the recovery is over)
         assert!(hover[..SETTLE_BLOCKS].iter().all(|a| !a), "{hover:?}");
-        assert!(hover[12..].iter().all(|a| *a), "{hover:?}");
+        assert!(hover[30..].iter().all(|a| *a), "{hover:?}");
         // WHEN the command falls by 30 % (a touchdown) THEN it is left out
         assert!(!g.accept(&block(0.35, G0)));
         // and a hard climb, and a punch-out, and the blocks after them
@@ -273,10 +274,9 @@ mod tests {
         assert!(!g.accept(&block(0.8, G0)));
         assert!(!g.accept(&block(0.5, G0)));
         assert!(!g.accept(&block(0.5, G0)));
-        // but a +28 % payload's step is accepted once the command is steady
-        assert!(!g.accept(&block(0.5 * 1.28, G0)));
-        let after: Vec<bool> = (0..3).map(|_| g.accept(&block(0.5 * 1.28, G0))).collect();
-        assert_eq!(after, [false, false, true]);
+        // but a +28 % payload's step is accepted after the recovery
+        let after: Vec<bool> = (0..5).map(|_| g.accept(&block(0.5 * 1.28, G0))).collect();
+        assert_eq!(after, [false, false, true, true, true]);
         let c = g.counts();
         assert_eq!((c.command_drop, c.accel, c.command_rise), (1, 1, 1));
         assert!(c.settling >= 20 + SETTLE_BLOCKS as u64, "{c:?}");

@@ -65,10 +65,19 @@ impl ShiftScan {
         }
     }
 
-    /// The scan of `cfg` without a smallest change (the motors' test).
+    /// The scan of `cfg` without a smallest change.
     pub fn plain(cfg: &ThrustConfig) -> Self {
         Self {
             min_change: 0.0,
+            ..Self::of(cfg)
+        }
+    }
+
+    /// The motors' test: the scan of `cfg` with the motors' smallest
+    /// change worth deciding (`min_imbalance_change`).
+    pub fn motors(cfg: &ThrustConfig) -> Self {
+        Self {
+            min_change: cfg.min_imbalance_change,
             ..Self::of(cfg)
         }
     }

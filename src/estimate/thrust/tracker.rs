@@ -574,7 +574,7 @@ impl ThrustTracker {
             .iter()
             .map(NoiseLearner::noise)
             .collect();
-        let motors = ShiftScan::plain(&self.cfg);
+        let motors = ShiftScan::motors(&self.cfg);
         let threshold = motors.threshold(self.cfg.false_alarms_per_hour, self.cfg.block_s, n);
         scan_motors(&motors, &series, &noise, threshold)
     }
