@@ -118,6 +118,26 @@ pub enum ReferenceSource {
     Rcin,
     /// DataFlash ATT DesRoll, DesPitch.
     Att,
+    /// By flight mode ([`crate::flight_mode`]): the RC PWM (RC_CHANNELS,
+    /// input_rc, RCIN) where the sticks command the attitude, the
+    /// navigation targets where the position controller flies; a change
+    /// between the two splits the segment. Without a logged mode (a
+    /// simulated log): the RC PWM.
+    Auto,
+    /// MAVLink POSITION_TARGET_LOCAL_NED: the target acceleration (else
+    /// velocity, else position) as the tilt it asks for.
+    PositionTargetLocalNed,
+    /// ULog trajectory_setpoint (else vehicle_local_position_setpoint):
+    /// the target acceleration (else velocity) as the tilt it asks for.
+    TrajectorySetpoint,
+    /// DataFlash NTUN (ArduCopter 3.x): the target velocity DVelX, DVelY,
+    /// differenced, as the tilt its acceleration asks for. Reads PSCN/PSCE
+    /// too (one family).
+    Ntun,
+    /// DataFlash PSCN, PSCE (ArduCopter 4.x): the target velocity TVN,
+    /// TVE, differenced, as the tilt its acceleration asks for. Reads NTUN
+    /// too (one family).
+    Pscn,
 }
 
 /// What a reference source measures, whatever the format.
@@ -133,20 +153,39 @@ pub enum ReferenceFamily {
     Rates,
     /// The navigation controller's roll and pitch: NAV_CONTROLLER_OUTPUT.
     Navigation,
+    /// The navigation targets as a tilt ([`crate::nav_reference`]):
+    /// POSITION_TARGET_LOCAL_NED, trajectory_setpoint, NTUN or PSCN/PSCE.
+    NavTarget,
 }
 
 impl ReferenceSource {
-    /// The family: the one table of which message each format reads.
+    /// The family: the one table of which message each format reads
+    /// (`auto`: the RC PWM, with the navigation targets besides, chosen by
+    /// mode: [`Self::by_mode`]).
     pub fn family(self) -> ReferenceFamily {
         match self {
-            Self::RcChannels | Self::Rcin => ReferenceFamily::RcPwm,
+            Self::RcChannels | Self::Rcin | Self::Auto => ReferenceFamily::RcPwm,
             Self::ManualControl | Self::ManualControlSetpoint => ReferenceFamily::Sticks,
             Self::AttitudeTarget | Self::VehicleAttitudeSetpoint | Self::Att => {
                 ReferenceFamily::Attitude
             }
             Self::VehicleRatesSetpoint => ReferenceFamily::Rates,
             Self::NavControllerOutput => ReferenceFamily::Navigation,
+            Self::PositionTargetLocalNed | Self::TrajectorySetpoint | Self::Ntun | Self::Pscn => {
+                ReferenceFamily::NavTarget
+            }
         }
+    }
+
+    /// The reference is chosen by flight mode (`auto`).
+    pub fn by_mode(self) -> bool {
+        self == Self::Auto
+    }
+
+    /// Whether the decoders read `family` at all: the configured family,
+    /// and under `auto` both the RC PWM and the navigation targets.
+    pub fn reads(self, family: ReferenceFamily) -> bool {
+        self.family() == family || (self.by_mode() && family == ReferenceFamily::NavTarget)
     }
 }
 
@@ -407,7 +446,7 @@ const ENUMS: [(&str, &str, &str); 3] = [
     (
         "ReferenceSource",
         "input.reference_source",
-        "\"rc_channels\", \"manual_control\", \"attitude_target\", \"nav_controller_output\", \"manual_control_setpoint\", \"vehicle_attitude_setpoint\", \"vehicle_rates_setpoint\", \"rcin\" or \"att\"",
+        "\"rc_channels\", \"manual_control\", \"attitude_target\", \"nav_controller_output\", \"manual_control_setpoint\", \"vehicle_attitude_setpoint\", \"vehicle_rates_setpoint\", \"rcin\", \"att\", \"auto\", \"position_target_local_ned\", \"trajectory_setpoint\", \"ntun\" or \"pscn\"",
     ),
 ];
 

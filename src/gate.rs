@@ -5,11 +5,23 @@
 //! latest pilot reference held onto the IMU's grid. Non-finite or saturated
 //! values, time going backwards and duplicates are rejected with a counter
 //! per reason; a gap longer than a few sample periods starts a new segment,
-//! which the estimators never bridge. The sample rate is measured (median
-//! of recent intervals), never assumed.
+//! which the estimators never bridge. The sample rate is measured, never
+//! assumed: the median of recent intervals finds it (robust to a gap or a
+//! late sample), the mean of the intervals near it since the rate was set
+//! is the period (a clock of 1 ms steps at 48.5 Hz logs 19 to 22 ms,
+//! whose median flips between 20 and 21 ms while their mean converges on
+//! 20.6), and a new rate is set only when the median leaves the period by
+//! more than [`RATE_HYSTERESIS`]: a real new rate
+//! (another stream interval) moves it by far more, and each move rebuilds
+//! the estimators (a new segment), which a jittery clock must not cause.
 
 use crate::sample::{AxisSample, Fill};
 use serde::Serialize;
+
+/// How far the median interval must leave the period for a new rate, as a
+/// fraction: above the jitter of a 1 ms clock at 50 Hz (20 against 21 ms,
+/// 5 %), below any change of stream interval (a factor).
+pub const RATE_HYSTERESIS: f64 = 0.1;
 
 /// One IMU sample in SI units on FRD body axes.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -90,6 +102,10 @@ pub struct Gate {
     /// The median of `intervals`, refreshed as they change (not per call:
     /// three calls a sample made sorting the window a third of replay's time).
     period: Option<f64>,
+    /// Intervals within a quarter of the period since the rate was last
+    /// set, and their sum: the period is their mean.
+    near_n: u64,
+    near_sum: f64,
     bias_n: u64,
     bias_sum: [f64; 4],
     bias: [f64; 4],
@@ -113,6 +129,8 @@ impl Gate {
             intervals: Vec::with_capacity(cfg.rate_window),
             next_interval: 0,
             period: None,
+            near_n: 0,
+            near_sum: 0.0,
             bias_n: 0,
             bias_sum: [0.0; 4],
             bias: [0.0; 4],
@@ -152,6 +170,14 @@ impl Gate {
         }
     }
 
+    /// The exogenous signal changed (a flight mode under `auto`): the
+    /// last reference is another signal's, so it is dropped and the next
+    /// sample starts a segment; no estimate mixes two references.
+    pub fn switch_reference(&mut self) {
+        self.reference = None;
+        self.pending_segment = true;
+    }
+
     /// In flight: armed and not reported landed.
     pub fn in_flight(&self) -> bool {
         self.armed && self.landed != Some(true)
@@ -160,6 +186,18 @@ impl Gate {
     /// The measured sample period, s (median of recent intervals).
     pub fn period_s(&self) -> Option<f64> {
         self.period
+    }
+
+    /// The period: the mean of the intervals within a quarter of their
+    /// median (the jitter of a coarse clock averaged, an outlier not).
+    fn measured_period(&self) -> Option<f64> {
+        let m = self.median_interval()?;
+        let near = self
+            .intervals
+            .iter()
+            .filter(|&&d| (d - m).abs() <= 0.25 * m);
+        let (n, sum) = near.fold((0usize, 0.0), |(n, s), d| (n + 1, s + d));
+        Some(if n > 0 { sum / n as f64 } else { m })
     }
 
     fn median_interval(&self) -> Option<f64> {
@@ -280,7 +318,30 @@ impl Gate {
         if known.is_none_or(|p| (dt - p).abs() > 1e-9 * p)
             || self.intervals.len() < self.cfg.rate_window
         {
-            self.period = self.median_interval();
+            let moved = match (known, self.median_interval()) {
+                (Some(p), Some(m)) => (m - p).abs() > RATE_HYSTERESIS * p,
+                _ => true,
+            };
+            if moved || self.intervals.len() < self.cfg.rate_window {
+                self.period = self.measured_period();
+                self.near_n = 0;
+                self.near_sum = 0.0;
+                return;
+            }
+        }
+        // a steady rate: the mean of every interval near it since it was
+        // set (a uniform clock keeps its median exactly)
+        if let (Some(p), Some(m)) = (self.period, self.median_interval()) {
+            if (dt - p).abs() <= 0.25 * p {
+                self.near_n += 1;
+                self.near_sum += dt;
+                let mean = self.near_sum / self.near_n as f64;
+                self.period = Some(if (mean - m).abs() <= 1e-9 * m {
+                    m
+                } else {
+                    mean
+                });
+            }
         }
     }
 }
@@ -367,6 +428,45 @@ mod tests {
         };
         assert!(new_segment && fill.is_none());
         assert_eq!(g.rejects.filled, 0);
+    }
+
+    /// GIVEN a 1 ms clock at 49 Hz (intervals of 20 and 21 ms, the
+    /// median flipping between them) WHEN gated THEN the period stays
+    /// within 1 % (the driver's rebuild tolerance) and converges on their
+    /// mean; a stream at twice the rate moves it at once.
+    #[test]
+    fn a_jittery_clock_keeps_its_period_a_new_rate_moves_it() {
+        let mut g = Gate::new(crate::settings::reader(&crate::settings::defaults()).gate);
+        let mut t = 0u64;
+        let mut seen = Vec::new();
+        let mut medians = std::collections::BTreeSet::new();
+        let mut x = 12345u64;
+        for k in 0..2000u64 {
+            // 20 or 21 ms at random (a linear congruential bit), so that
+            // the window's median flips between the two
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            t += if x >> 63 == 0 { 20_000 } else { 21_000 };
+            g.push(&imu(t, 0.0));
+            if k > 100 {
+                seen.push(g.period_s().unwrap());
+                medians.insert((g.median_interval().unwrap() * 1e6).round() as u64);
+            }
+        }
+        assert_eq!(medians.len(), 2, "the median never flipped: {medians:?}");
+        // within the driver's 1 % all along (no rebuild), converging on 20.5 ms
+        let (lo, hi) = seen
+            .iter()
+            .fold((f64::MAX, 0.0f64), |(l, h), &p| (l.min(p), h.max(p)));
+        assert!(hi / lo < 1.01, "the period moved from {lo} to {hi}");
+        let last = *seen.last().unwrap();
+        assert!((last - 0.0205).abs() < 0.0001, "{last}");
+        for _ in 0..40 {
+            t += 10_000;
+            g.push(&imu(t, 0.0));
+        }
+        assert!((g.period_s().unwrap() - 0.01).abs() < 1e-9);
     }
 
     #[test]

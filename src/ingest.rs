@@ -133,7 +133,13 @@ impl Ingest {
                 self.apply(t_s, ev);
             }
         }
-        match self.decoder.decode(system, component, msg) {
+        let decoded = self.decoder.decode(system, component, msg);
+        if let Some(ev) = self.decoder.take_pending() {
+            // a mode change: applied before the heartbeat's own event, so
+            // that the split precedes any sample after it
+            self.apply(t_s, ev);
+        }
+        match decoded {
             Some(ev) => match self.apply(t_s, ev) {
                 Ingested::Armed { armed, disarmed } => match self.decoder.vehicle() {
                     Some(vehicle) => Ingested::Heartbeat {
@@ -165,6 +171,10 @@ impl Ingest {
             }
             Event::Reference { roll, pitch } => {
                 self.gate.set_reference(roll, pitch);
+                Ingested::Other
+            }
+            Event::ReferenceMode(_) => {
+                self.gate.switch_reference();
                 Ingested::Other
             }
             Event::Motors(m) => {

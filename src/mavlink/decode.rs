@@ -4,7 +4,11 @@
 //! HIGHRES_IMU (PX4: m/s^2, rad/s), FRD axes, the sample's own time
 //! (`time_usec` or `time_boot_ms`). The source is the configured one, else
 //! the first that streams. Reference: RC_CHANNELS (configurable channels
-//! and PWM range), MANUAL_CONTROL, ATTITUDE_TARGET or NAV_CONTROLLER_OUTPUT.
+//! and PWM range), MANUAL_CONTROL, ATTITUDE_TARGET, NAV_CONTROLLER_OUTPUT or
+//! POSITION_TARGET_LOCAL_NED (the target velocity `vx`, `vy` differenced,
+//! at the ATTITUDE heading, as the tilt it asks for:
+//! [`crate::nav_reference`]); under `auto` the HEARTBEAT's `custom_mode`
+//! picks RC_CHANNELS or the target ([`crate::flight_mode`]).
 //! Flight state: the autopilot's HEARTBEAT (armed) and EXTENDED_SYS_STATE.
 //! The thrust channel's messages are [`super::decode_thrust`]'s.
 //! Only the vehicle's system is used (configured, or learned from the first
@@ -16,6 +20,8 @@ use crate::gate::ImuSample;
 use crate::thrust_inputs::{Battery, Demand, MotorOutputs, ThrustParam};
 use serde::Serialize;
 
+use crate::flight_mode;
+use crate::nav_reference::TargetQuantity;
 use crate::units::{G0, roll_pitch_of_quat, stick_of_pwm};
 
 /// Decoder settings.
@@ -55,6 +61,10 @@ pub enum Event {
     Armed(bool),
     /// The autopilot says it is on the ground (true) or in the air (false).
     Landed(bool),
+    /// Under `input.reference_source = "auto"`: the flight mode changed
+    /// which signal is exogenous ([`crate::flight_mode`]); the segment
+    /// splits and the reference waits for the new signal.
+    ReferenceMode(crate::flight_mode::ModeReference),
     /// Output channels (motor PWMs or fractions): the thrust channel.
     Motors(MotorOutputs),
     /// A collective thrust demand.
@@ -102,6 +112,11 @@ pub struct Decoder {
     autopilot_component: Option<u8>,
     px4: bool,
     imu: Option<ImuSource>,
+    nav: crate::nav_reference::NavTilt,
+    mode: crate::flight_mode::ModeSelect,
+    /// A mode change decoded with a heartbeat's armed state, for the
+    /// caller to apply after it ([`Self::take_pending`]).
+    pending: Option<Event>,
     /// What was dropped.
     pub counters: DecodeCounters,
 }
@@ -112,6 +127,9 @@ impl Decoder {
         Self {
             system: (cfg.system_id != 0).then_some(cfg.system_id),
             imu: cfg.imu.mavlink(),
+            nav: crate::nav_reference::NavTilt::new(),
+            mode: crate::flight_mode::ModeSelect::default(),
+            pending: None,
             cfg,
             autopilot_component: None,
             px4: false,
@@ -155,6 +173,9 @@ impl Decoder {
                     self.px4 = h.autopilot == MavAutopilot::MAV_AUTOPILOT_PX4;
                 }
                 if self.autopilot_component == Some(component) {
+                    if self.cfg.reference.by_mode() {
+                        self.heartbeat_mode(h.custom_mode);
+                    }
                     return Some(Event::Armed(
                         h.base_mode
                             .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
@@ -184,6 +205,26 @@ impl Decoder {
                 return None;
             }
             return Some(Event::Imu(sample));
+        }
+        let nav = self.cfg.reference.reads(ReferenceFamily::NavTarget);
+        match msg {
+            MavMessage::ATTITUDE(a) if nav => self.nav.set_yaw(f64::from(a.yaw)),
+            MavMessage::POSITION_TARGET_LOCAL_NED(t) if nav => {
+                let v = [f64::from(t.vx), f64::from(t.vy)];
+                let t_s = f64::from(t.time_boot_ms) * 1e-3;
+                let (roll, pitch) = self.nav.target(t_s, TargetQuantity::Velocity, v)?;
+                let by_mode = self.cfg.reference.by_mode();
+                return self
+                    .mode
+                    .passes(by_mode, true)
+                    .then_some(Event::Reference { roll, pitch });
+            }
+            MavMessage::RC_CHANNELS(_)
+                if !self.mode.passes(self.cfg.reference.by_mode(), false) =>
+            {
+                return None;
+            }
+            _ => {}
         }
         match (msg, self.cfg.reference.family()) {
             (MavMessage::RC_CHANNELS(rc), ReferenceFamily::RcPwm) => {
@@ -237,6 +278,27 @@ impl Decoder {
             },
             _ => None,
         }
+    }
+
+    /// A heartbeat's mode under `auto` (ArduPilot's mode number, PX4's
+    /// main mode): a change of its reference is passed on after the
+    /// heartbeat's armed state.
+    fn heartbeat_mode(&mut self, custom_mode: u32) {
+        let m = if self.px4 {
+            flight_mode::px4_custom_mode(custom_mode)
+        } else {
+            flight_mode::arducopter(i64::from(custom_mode))
+        };
+        if self.mode.mode(m).is_some() {
+            self.nav.reset();
+            self.pending = Some(Event::ReferenceMode(m));
+        }
+    }
+
+    /// An event the last message carried besides the one it returned (a
+    /// mode change with a heartbeat).
+    pub fn take_pending(&mut self) -> Option<Event> {
+        self.pending.take()
     }
 
     /// PWM to a stick in [-1, 1].

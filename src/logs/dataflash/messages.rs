@@ -8,7 +8,10 @@
 //! | ARM | `ArmState` (1 armed, 0 disarmed) | armed |
 //! | RCIN | `C<n>` PWM us of the roll and pitch channels | reference (RC family) |
 //! | ATT | `DesRoll`, `DesPitch` deg | reference (attitude family), rad |
-//! | MODE | `Mode`, `ModeNum` | counted only: the flight mode does not gate samples |
+//! | ATT | `Yaw` deg | the heading that turns a navigation target into body axes |
+//! | NTUN (3.x) | `DVelX`, `DVelY` cm/s, north and east target velocity, differenced | reference (navigation-target family), rad |
+//! | PSCN, PSCE (4.x) | `TVN`, `TVE` m/s, the same | reference (navigation-target family), rad |
+//! | MODE | `Mode` (the mode number) | under `reference_source = "auto"`: which reference ([`crate::flight_mode`]); else counted only |
 //! | RCOU, CTUN, BAT, CURR, PARM | see [`super::thrust`] | the thrust channel's inputs |
 //!
 //! A message massest reads whose format lacks a field it needs (an IMU
@@ -19,8 +22,10 @@
 
 use super::format::{Column, Format};
 use crate::config::ReferenceFamily;
+use crate::flight_mode::{self, ModeSelect};
 use crate::gate::ImuSample;
 use crate::mavlink::decode::{DecodeCounters, DecoderConfig, Event};
+use crate::nav_reference::{NavTilt, TargetQuantity};
 use crate::units::stick_of_pwm;
 
 type Field = (usize, Column);
@@ -37,7 +42,18 @@ enum Role {
     Event(Field),
     Arm(Field),
     Rc([Field; 2]),
-    Attitude([Field; 2]),
+    /// ATT: the attitude set point (attitude family) and the heading
+    /// (navigation-target family), each where read.
+    Att {
+        des: Option<[Field; 2]>,
+        yaw: Option<Field>,
+    },
+    /// NTUN's target velocity, cm/s north and east.
+    NtunVel([Field; 2]),
+    /// PSCN's (north, `false`) or PSCE's (east, `true`) target velocity, m/s.
+    PscVel(Field, bool),
+    /// MODE's mode number (under `auto`).
+    Mode(Field),
     /// A thrust-channel message ([`super::thrust`]).
     Thrust(super::thrust::ThrustRole),
     /// A message read whose format lacks a field needed.
@@ -49,6 +65,10 @@ enum Role {
 pub struct DataFlashDecoder {
     cfg: DecoderConfig,
     roles: Vec<Option<Role>>,
+    nav: NavTilt,
+    /// PSCN's target acceleration north and its time, until its PSCE.
+    psc_north: Option<(u64, f64)>,
+    mode: ModeSelect,
     /// What was dropped.
     pub counters: DecodeCounters,
 }
@@ -71,13 +91,18 @@ impl DataFlashDecoder {
         Self {
             cfg,
             roles: vec![None; 256],
+            nav: NavTilt::new(),
+            psc_north: None,
+            mode: ModeSelect::default(),
             counters: DecodeCounters::default(),
         }
     }
 
     /// Learns what a newly defined type carries.
     pub fn defined(&mut self, f: &Format) {
-        let family = self.cfg.reference.family();
+        let src = self.cfg.reference;
+        let family = src.family();
+        let nav = src.reads(ReferenceFamily::NavTarget);
         let inst = self.cfg.imu_instance;
         let ch = |c: u8| format!("C{c}");
         let role = match f.name.as_str() {
@@ -113,10 +138,24 @@ impl DataFlashDecoder {
                 ]))
             })()
             .or(Some(Role::Missing)),
-            "ATT" if family == ReferenceFamily::Attitude => {
-                (|| Some(Role::Attitude([get(f, "DesRoll")?, get(f, "DesPitch")?])))()
-                    .or(Some(Role::Missing))
+            "ATT" if family == ReferenceFamily::Attitude || nav => {
+                let des = (|| Some([get(f, "DesRoll")?, get(f, "DesPitch")?]))();
+                let yaw = get(f, "Yaw");
+                match (family == ReferenceFamily::Attitude, des, yaw) {
+                    (true, None, _) | (false, _, None) => Some(Role::Missing),
+                    (true, des, _) => Some(Role::Att { des, yaw }),
+                    (false, _, yaw) => Some(Role::Att { des: None, yaw }),
+                }
             }
+            "NTUN" if nav => (|| Some(Role::NtunVel([get(f, "DVelX")?, get(f, "DVelY")?])))()
+                .or(Some(Role::Missing)),
+            "PSCN" if nav => get(f, "TVN")
+                .map(|a| Role::PscVel(a, false))
+                .or(Some(Role::Missing)),
+            "PSCE" if nav => get(f, "TVE")
+                .map(|a| Role::PscVel(a, true))
+                .or(Some(Role::Missing)),
+            "MODE" if src.by_mode() => get(f, "Mode").map(Role::Mode).or(Some(Role::Missing)),
             _ => super::thrust::role(f).map(Role::Thrust),
         };
         self.roles[usize::from(f.type_id)] = role;
@@ -140,6 +179,7 @@ impl DataFlashDecoder {
     /// it has a counter), Err where a field needed is not in it.
     fn event(&mut self, role: Role, p: &[u8], t_us: Option<u64>) -> Result<Option<Event>, Missing> {
         let v = |f: &Field| value(f, p).ok_or(Missing);
+        let by_mode = self.cfg.reference.by_mode();
         Ok(match role {
             Role::Imu {
                 gyro,
@@ -177,6 +217,9 @@ impl DataFlashDecoder {
             Role::Arm(state) => Some(Event::Armed(v(&state)? != 0.0)),
             Role::Rc([r, q]) => {
                 let (r, q) = (v(&r)?, v(&q)?);
+                if !self.mode.passes(by_mode, false) {
+                    return Ok(None);
+                }
                 if r == 0.0 || q == 0.0 || !r.is_finite() || !q.is_finite() {
                     self.counters.bad_reference += 1;
                     return Ok(None);
@@ -187,15 +230,69 @@ impl DataFlashDecoder {
                     pitch: stick_of_pwm(q, lo, hi),
                 })
             }
-            Role::Attitude([r, q]) => Some(Event::Reference {
-                roll: v(&r)?.to_radians(),
-                pitch: v(&q)?.to_radians(),
-            }),
+            Role::Att { des, yaw } => {
+                if let Some(y) = yaw {
+                    self.nav.set_yaw(v(&y)?.to_radians());
+                }
+                match des {
+                    Some([r, q]) => Some(Event::Reference {
+                        roll: v(&r)?.to_radians(),
+                        pitch: v(&q)?.to_radians(),
+                    }),
+                    None => None,
+                }
+            }
+            Role::NtunVel([x, y]) => {
+                let t = t_us.ok_or(Missing)? as f64 * 1e-6;
+                let ne = [v(&x)? * 0.01, v(&y)? * 0.01];
+                self.nav_target(t, ne)
+            }
+            Role::PscVel(a, east) => {
+                let (t, a) = (t_us.ok_or(Missing)?, v(&a)?);
+                match (east, self.psc_north.take()) {
+                    (false, _) => {
+                        self.psc_north = Some((t, a));
+                        None
+                    }
+                    // written one after the other, a few us apart
+                    (true, Some((tn, n))) if t.abs_diff(tn) < PSC_PAIR_US => {
+                        self.nav_target(t as f64 * 1e-6, [n, a])
+                    }
+                    // a PSCE without its PSCN: no target
+                    (true, _) => None,
+                }
+            }
+            Role::Mode(m) => {
+                let m = flight_mode::arducopter(v(&m)? as i64);
+                let changed = self.mode.mode(m);
+                if changed.is_some() {
+                    self.nav.reset();
+                }
+                changed.map(Event::ReferenceMode)
+            }
             Role::Thrust(r) => super::thrust::event(&r, p).map_err(|_| Missing)?,
             Role::Missing => return Err(Missing),
         })
     }
 }
+
+impl DataFlashDecoder {
+    /// A target velocity's tilt reference, where it passes. The target
+    /// velocity, not the acceleration logged beside it: differenced, it
+    /// gave the smaller sd on the real flights (docs/real-flights.md), and
+    /// the logged accelerations are the controller's output (NTUN DAcc) or
+    /// a shaped feed-forward that is zero most of a mission (PSCN TAN).
+    fn nav_target(&mut self, t_s: f64, ne: [f64; 2]) -> Option<Event> {
+        let (roll, pitch) = self.nav.target(t_s, TargetQuantity::Velocity, ne)?;
+        self.mode
+            .passes(self.cfg.reference.by_mode(), true)
+            .then_some(Event::Reference { roll, pitch })
+    }
+}
+
+/// Most time between a PSCN and its PSCE, us (the logs here: 4 to 30 us;
+/// the next pair follows 100 ms later at 10 Hz).
+const PSC_PAIR_US: u64 = 20_000;
 
 /// A field needed is not in the record's format (or payload).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -274,5 +371,84 @@ mod tests {
         assert_eq!(d.decode(&ev, &[28], None), Some(Event::Landed(false)));
         assert_eq!(d.decode(&ev, &[15], None), Some(Event::Armed(true)));
         assert_eq!(d.counters.missing_fields, 3);
+    }
+
+    fn f32s(t_ms: u32, v: &[f32]) -> Vec<u8> {
+        let mut p = t_ms.to_le_bytes().to_vec();
+        v.iter().for_each(|x| p.extend_from_slice(&x.to_le_bytes()));
+        p
+    }
+
+    /// GIVEN `auto` WHEN a 3.x log goes from STABILIZE to LOITER THEN the
+    /// RCIN is the reference before, the NTUN target velocity after (as
+    /// the tilt it asks for, at the ATT heading), with a split between.
+    #[test]
+    fn auto_takes_the_sticks_in_stabilize_and_the_targets_in_loiter() {
+        let mut cfg = settings::defaults();
+        cfg.input.reference_source = crate::config::ReferenceSource::Auto;
+        let mut d = DataFlashDecoder::new(settings::reader(&cfg).decoder);
+        let mode = Format::new(5, "MODE", 3 + 3, "Mh", "Mode,ThrCrs").unwrap();
+        let rcin = Format::new(6, "RCIN", 3 + 8, "IHH", "TimeMS,C1,C2").unwrap();
+        let att = Format::new(
+            7,
+            "ATT",
+            3 + 20,
+            "IccccCCCC",
+            "TimeMS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw",
+        )
+        .unwrap();
+        let ntun = Format::new(
+            8,
+            "NTUN",
+            3 + 44,
+            "Iffffffffff",
+            "TimeMS,DPosX,DPosY,PosX,PosY,DVelX,DVelY,VelX,VelY,DAccX,DAccY",
+        )
+        .unwrap();
+        for f in [&mode, &rcin, &att, &ntun] {
+            d.defined(f);
+        }
+        let mut rc = 1000u32.to_le_bytes().to_vec();
+        rc.extend_from_slice(&1600u16.to_le_bytes());
+        rc.extend_from_slice(&1500u16.to_le_bytes());
+        let ntun_at = |t_ms: u32, vx_cm: f32| {
+            f32s(t_ms, &[0.0, 0.0, 0.0, 0.0, vx_cm, 0.0, 0.0, 0.0, 0.0, 0.0])
+        };
+        // facing north (yaw 0)
+        let mut a = 900u32.to_le_bytes().to_vec();
+        a.extend_from_slice(&[0u8; 16]);
+        d.decode(&att, &a, Some(900_000));
+        assert_eq!(
+            d.decode(&mode, &[0, 0, 0], None),
+            Some(Event::ReferenceMode(flight_mode::ModeReference::Sticks))
+        );
+        assert!(matches!(
+            d.decode(&rcin, &rc, Some(1_000_000)),
+            Some(Event::Reference { .. })
+        ));
+        assert_eq!(d.decode(&ntun, &ntun_at(1000, 0.0), Some(1_000_000)), None);
+        assert_eq!(
+            d.decode(&mode, &[5, 0, 0], None),
+            Some(Event::ReferenceMode(flight_mode::ModeReference::Navigation))
+        );
+        assert_eq!(
+            d.decode(&rcin, &rc, Some(1_100_000)),
+            None,
+            "sticks idle in loiter"
+        );
+        assert_eq!(d.decode(&ntun, &ntun_at(1100, 0.0), Some(1_100_000)), None);
+        // 0.1 m/s more north in 0.1 s: 1 m/s^2, a pitch nose down
+        let Some(Event::Reference { roll, pitch }) =
+            d.decode(&ntun, &ntun_at(1200, 10.0), Some(1_200_000))
+        else {
+            panic!("no target reference");
+        };
+        assert!(roll.abs() < 1e-9 && (pitch + (1.0 / crate::units::G0).atan()).abs() < 1e-6);
+        assert_eq!(
+            d.decode(&mode, &[16, 0, 0], None),
+            None,
+            "LOITER to POSHOLD: no split"
+        );
+        assert_eq!(d.counters, DecodeCounters::default());
     }
 }

@@ -51,6 +51,9 @@ pub fn read_events<R: Read>(
                 if let Some(ev) = decoder.decode(msg_id, payload, t_us) {
                     on_event(t_us.saturating_sub(start), ev);
                 }
+                if let Some(ev) = decoder.take_pending() {
+                    on_event(t_us.saturating_sub(start), ev);
+                }
             }
             Item::Parameter { name, value } => {
                 if let Some(ev) = thrust_topics::parameter(&name, value) {

@@ -6,12 +6,14 @@
 //! | sensor_combined | `gyro_rad[0..3]` rad/s, `accelerometer_m_s2[0..3]` m/s^2, `timestamp` us; `accelerometer_clipping` (where logged) | IMU sample |
 //! | vehicle_imu | `delta_angle[i]` rad / `delta_angle_dt` us, `delta_velocity[i]` m/s / `delta_velocity_dt` us, `timestamp_sample` | IMU sample |
 //! | sensor_gyro, sensor_accel | `x`, `y`, `z` (rad/s, m/s^2), `timestamp_sample`: each gyro record with the latest accel | IMU sample |
-//! | vehicle_status | `arming_state` (2 = armed) | armed |
+//! | vehicle_status | `arming_state` (2 = armed); `nav_state` under `reference_source = "auto"` | armed; which reference ([`crate::flight_mode`]) |
 //! | vehicle_land_detected | `landed` | landed |
 //! | input_rc | `values[ch-1]` PWM us | reference (RC family) |
 //! | manual_control_setpoint | `roll`, `pitch` (v1.14 on) or `y`, `x` (before), -1..1 | reference (sticks) |
 //! | vehicle_attitude_setpoint | `q_d[0..4]`, else `roll_body`, `pitch_body` rad | reference (attitude) |
 //! | vehicle_rates_setpoint | `roll`, `pitch` rad/s | reference (rates) |
+//! | trajectory_setpoint (else vehicle_local_position_setpoint) | `velocity[0..2]` (v1.14 on) or `vx`, `vy` m/s north, east, differenced | reference (navigation-target family), rad ([`crate::nav_reference`]) |
+//! | vehicle_local_position | `heading` (else `yaw`) rad | the heading that turns a navigation target into body axes |
 //! | actuator_motors, actuator_outputs, actuator_controls_0, vehicle_thrust_setpoint, battery_status, hover_thrust_estimate | see [`super::thrust_topics`] | the thrust channel's inputs |
 //!
 //! Fields are found by name in the format the log itself defines, so any
@@ -24,8 +26,10 @@
 use super::layout::{FieldRef, Layout};
 use super::reader::Subscription;
 use crate::config::{ImuSource, ReferenceFamily};
+use crate::flight_mode::{self, ModeSelect};
 use crate::gate::ImuSample;
 use crate::mavlink::decode::{DecodeCounters, DecoderConfig, Event};
+use crate::nav_reference::{NavTilt, TargetQuantity};
 use crate::units::{roll_pitch_of_quat, stick_of_pwm};
 use std::collections::HashMap;
 
@@ -59,8 +63,14 @@ enum Role {
     Accel {
         xyz: [FieldRef; 3],
     },
-    Armed(FieldRef),
+    /// vehicle_status: the arming state and, under `auto`, the nav state.
+    Status(FieldRef, Option<FieldRef>),
     Landed(FieldRef),
+    /// A target velocity, north and east; of trajectory_setpoint (true)
+    /// or vehicle_local_position_setpoint.
+    TargetVelocity([FieldRef; 2], bool),
+    /// The heading, rad.
+    Heading(FieldRef),
     RcPwm([FieldRef; 2]),
     Pair([FieldRef; 2]),
     Quaternion([FieldRef; 4]),
@@ -94,6 +104,14 @@ pub struct UlogDecoder {
     /// The IMU topic in use: the most preferred one subscribed so far.
     imu: Option<ImuTopic>,
     accel: Option<[f64; 3]>,
+    nav: NavTilt,
+    mode: ModeSelect,
+    /// trajectory_setpoint is logged: vehicle_local_position_setpoint
+    /// (the same targets, written by the position controller) is not read.
+    trajectory: bool,
+    /// A mode change decoded with a vehicle_status record's armed state,
+    /// for the reader to pass on after it ([`Self::take_pending`]).
+    pending: Option<Event>,
     /// What was dropped.
     pub counters: DecodeCounters,
 }
@@ -106,6 +124,10 @@ impl UlogDecoder {
             roles: HashMap::new(),
             imu: None,
             accel: None,
+            nav: NavTilt::new(),
+            mode: ModeSelect::default(),
+            trajectory: false,
+            pending: None,
             counters: DecodeCounters::default(),
         }
     }
@@ -126,6 +148,8 @@ impl UlogDecoder {
         let instance = sub.multi_id == self.cfg.imu_instance;
         let first = sub.multi_id == 0;
         let ch = |c: u8| format!("values[{}]", c.saturating_sub(1));
+        let by_mode = self.cfg.reference.by_mode();
+        let nav = self.cfg.reference.reads(ReferenceFamily::NavTarget);
         let role = match sub.name.as_str() {
             "sensor_combined" if first => (|| {
                 Some(Role::Combined {
@@ -156,7 +180,20 @@ impl UlogDecoder {
                 .or(Some(Role::Missing)),
             "vehicle_status" if first => l
                 .field("arming_state")
-                .map(Role::Armed)
+                .map(|a| Role::Status(a, l.field("nav_state").filter(|_| by_mode)))
+                .or(Some(Role::Missing)),
+            "trajectory_setpoint" | "vehicle_local_position_setpoint" if first && nav => {
+                let trajectory = sub.name == "trajectory_setpoint";
+                self.trajectory |= trajectory;
+                pair(l, "velocity[0]", "velocity[1]")
+                    .or_else(|| pair(l, "vx", "vy"))
+                    .map(|v| Role::TargetVelocity(v, trajectory))
+                    .or(Some(Role::Missing))
+            }
+            "vehicle_local_position" if first && nav => l
+                .field("heading")
+                .or_else(|| l.field("yaw"))
+                .map(Role::Heading)
                 .or(Some(Role::Missing)),
             "vehicle_land_detected" if first => {
                 l.field("landed").map(Role::Landed).or(Some(Role::Missing))
@@ -222,6 +259,12 @@ impl UlogDecoder {
             self.counters.other_imu_source += 1;
         }
         ok
+    }
+
+    /// An event the last record carried besides the one it returned (a
+    /// mode change with a vehicle_status record).
+    pub fn take_pending(&mut self) -> Option<Event> {
+        self.pending.take()
     }
 
     /// The event of one data record, if it is one massest uses.
@@ -295,13 +338,42 @@ impl UlogDecoder {
                     saturated: false,
                 }))
             }
-            Role::Armed(f) => Some(Event::Armed(g(&f)? == 2.0)),
+            Role::Status(f, nav_state) => {
+                // the mode first: the split it makes precedes any sample
+                if let Some(n) = nav_state {
+                    let m = flight_mode::px4_nav_state(g(&n)? as i64);
+                    if self.mode.mode(m).is_some() {
+                        self.nav.reset();
+                        self.pending = Some(Event::ReferenceMode(m));
+                    }
+                }
+                Some(Event::Armed(g(&f)? == 2.0))
+            }
+            Role::Heading(h) => {
+                self.nav.set_yaw(g(&h)?);
+                None
+            }
+            Role::TargetVelocity(_, false) if self.trajectory => None,
+            Role::TargetVelocity([n, e], _) => {
+                let v = [g(&n)?, g(&e)?];
+                // NaN: a position-only target; no velocity to difference
+                let t_s = t_us as f64 * 1e-6;
+                let Some((roll, pitch)) = self.nav.target(t_s, TargetQuantity::Velocity, v) else {
+                    return Ok(None);
+                };
+                self.mode
+                    .passes(self.cfg.reference.by_mode(), true)
+                    .then_some(Event::Reference { roll, pitch })
+            }
             Role::Landed(f) => Some(Event::Landed(g(&f)? != 0.0)),
             Role::RcPwm([r, q]) => {
                 let (lo, hi) = (f64::from(self.cfg.rc_min_us), f64::from(self.cfg.rc_max_us));
                 let (r, q) = (g(&r)?, g(&q)?);
                 if r == 0.0 || q == 0.0 || !r.is_finite() || !q.is_finite() {
                     self.counters.bad_reference += 1;
+                    return Ok(None);
+                }
+                if !self.mode.passes(self.cfg.reference.by_mode(), false) {
                     return Ok(None);
                 }
                 Some(Event::Reference {
