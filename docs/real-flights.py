@@ -38,12 +38,12 @@ def run(cmd):
     return subprocess.run(cmd, capture_output=True, text=True)
 
 
-def replay(massest, path, tmp, extra=(), calibration=None):
+def replay(massest, path, tmp, extra=(), calibration=None, env=None):
     out = os.path.join(tmp, "s.json")
     cmd = [massest, "replay", path, "--summary-json", out, *extra]
     if calibration:
         cmd += ["--calibration", calibration]
-    r = run(cmd)
+    r = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **(env or {})})
     if not os.path.exists(out):
         sys.exit(f"{' '.join(cmd)}: {r.stderr}")
     with open(out) as f:
@@ -159,6 +159,59 @@ def calibration_table(massest, data, summaries, tmp):
     return rows
 
 
+# the reference sources compared per flight (docs: "The reference by flight mode")
+SOURCES = ("rcin", "att", "auto")
+
+
+def pooled(massest, path, s, tmp, env):
+    """Each segment replayed alone (--from/--to its span), the ratios of an
+    axis pooled by inverse variance: a = sum(a_i / s_i^2) / sum(1 / s_i^2),
+    sd = sum(1 / s_i^2)^-1/2, chi2 = sum((a_i - a)^2 / s_i^2) on n - 1
+    degrees of freedom."""
+    per = {axis: [] for axis in AXES}
+    for seg in s["segments"]:
+        extra = ["--from", f"{seg['t_start_s'] - 0.001:.3f}", "--to", f"{seg['t_end_s'] + 0.001:.3f}"]
+        r = headline(replay(massest, path, tmp, extra, env=env)).get("ratio", {})
+        for axis, v in r.items():
+            per[axis].append(v)
+    out = {}
+    for axis, v in per.items():
+        if v:
+            w = sum(1 / sd**2 for _, sd in v)
+            m = sum(a / sd**2 for a, sd in v) / w
+            out[axis] = (m, w**-0.5, len(v), sum(((a - m) / sd) ** 2 for a, sd in v))
+    return out
+
+
+def best(ratios):
+    """The axis of the smallest relative sd, as text."""
+    r = [(v[1] / abs(v[0]), axis, v) for axis, v in ratios.items() if v[0]]
+    if not r:
+        return "-"
+    rel, axis, v = min(r)
+    extra = f", {v[2]} segments, chi2 {v[3]:.1f}" if len(v) > 2 else ""
+    return f"{axis} {v[0]:.3f} +- {v[1]:.3f} ({100 * rel:.0f} %{extra})"
+
+
+def sources_table(massest, data, tmp):
+    rows = [
+        "| file | reference | segments | last segment: best axis (the summary's) | pooled over the segments: best axis |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for name in sorted(os.listdir(data)):
+        if not name.upper().endswith(".BIN"):
+            continue
+        path = os.path.join(data, name)
+        for src in SOURCES:
+            env = {"MASSEST__INPUT__REFERENCE_SOURCE": src}
+            s = replay(massest, path, tmp, env=env)
+            last = headline(s).get("ratio", {})
+            rows.append(
+                f"| `{name}` | `{src}` | {len(s['segments'])} | {best(last)} | {best(pooled(massest, path, s, tmp, env))} |"
+            )
+    return rows
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--massest", default=os.path.join(ROOT, "target", "release", "massest"))
@@ -168,8 +221,25 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         flights, summaries = flights_table(a.massest, a.data, tmp)
         cals = calibration_table(a.massest, a.data, summaries, tmp)
+        sources = sources_table(a.massest, a.data, tmp)
     text = "\n".join(
-        ["<!-- generated -->", "", "### Per log and axis", "", *flights, "", "### Calibrated on one flight of a vehicle", "", *cals, "", "<!-- end generated -->"]
+        [
+            "<!-- generated -->",
+            "",
+            "### Per log and axis",
+            "",
+            *flights,
+            "",
+            "### Calibrated on one flight of a vehicle",
+            "",
+            *cals,
+            "",
+            "### The reference by flight mode (DataFlash logs)",
+            "",
+            *sources,
+            "",
+            "<!-- end generated -->",
+        ]
     )
     with open(a.doc) as f:
         doc = f.read()

@@ -197,7 +197,13 @@ impl Gate {
             .iter()
             .filter(|&&d| (d - m).abs() <= 0.25 * m);
         let (n, sum) = near.fold((0usize, 0.0), |(n, s), d| (n + 1, s + d));
-        Some(if n > 0 { sum / n as f64 } else { m })
+        let mean = if n > 0 { sum / n as f64 } else { m };
+        // a uniform clock keeps its median exactly (not a mean one ulp off)
+        Some(if (mean - m).abs() <= 1e-9 * m {
+            m
+        } else {
+            mean
+        })
     }
 
     fn median_interval(&self) -> Option<f64> {
