@@ -189,7 +189,7 @@ def best(ratios):
     if not r:
         return "-"
     rel, axis, v = min(r)
-    extra = f", {v[2]} segments, chi2 {v[3]:.1f}" if len(v) > 2 else ""
+    extra = f", {v[2]} segments, chi2 {v[3]:.1f}" if len(v) > 2 and v[2] > 1 else ""
     return f"{axis} {v[0]:.3f} +- {v[1]:.3f} ({100 * rel:.0f} %{extra})"
 
 
