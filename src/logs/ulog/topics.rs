@@ -450,4 +450,61 @@ mod tests {
         assert!((s.gyro[2] - 0.3).abs() < 1e-7 && (s.accel[2] + 9.81).abs() < 1e-6);
         assert_eq!(d.counters.missing_fields, 2);
     }
+
+    /// GIVEN `auto` WHEN a PX4 log goes from STAB to AUTO_MISSION THEN
+    /// input_rc is the reference before, the trajectory_setpoint velocity
+    /// after (as the tilt it asks for at the heading), the mode change
+    /// passed on after the status record's armed state.
+    #[test]
+    fn auto_takes_input_rc_in_stab_and_the_trajectory_in_a_mission() {
+        let mut cfg = settings::defaults();
+        cfg.input.reference_source = crate::config::ReferenceSource::Auto;
+        let mut d = UlogDecoder::new(settings::reader(&cfg).decoder);
+        let status =
+            sub("vehicle_status:uint64_t timestamp;uint8_t arming_state;uint8_t nav_state;");
+        let rc = sub("input_rc:uint64_t timestamp;uint16_t[18] values;");
+        let pos = sub("vehicle_local_position:uint64_t timestamp;float heading;");
+        let traj = sub("trajectory_setpoint:uint64_t timestamp;float[3] velocity;");
+        for (i, s) in [&status, &rc, &pos, &traj].into_iter().enumerate() {
+            d.subscribed(i as u16, s);
+        }
+        let st = |nav: u8| {
+            let mut p = 0u64.to_le_bytes().to_vec();
+            p.extend_from_slice(&[2, nav]);
+            p
+        };
+        let mut rc_p = 0u64.to_le_bytes().to_vec();
+        for _ in 0..18 {
+            rc_p.extend_from_slice(&1600u16.to_le_bytes());
+        }
+        let floats = |v: &[f32]| {
+            let mut p = 0u64.to_le_bytes().to_vec();
+            v.iter().for_each(|x| p.extend_from_slice(&x.to_le_bytes()));
+            p
+        };
+        assert_eq!(d.decode(0, &st(15), 1), Some(Event::Armed(true)));
+        assert_eq!(
+            d.take_pending(),
+            Some(Event::ReferenceMode(flight_mode::ModeReference::Sticks))
+        );
+        assert!(matches!(
+            d.decode(1, &rc_p, 2),
+            Some(Event::Reference { .. })
+        ));
+        assert_eq!(d.decode(0, &st(3), 3), Some(Event::Armed(true)));
+        assert_eq!(
+            d.take_pending(),
+            Some(Event::ReferenceMode(flight_mode::ModeReference::Navigation))
+        );
+        assert_eq!(d.decode(1, &rc_p, 4), None, "the sticks idle in a mission");
+        assert_eq!(d.decode(2, &floats(&[0.0]), 5), None);
+        assert_eq!(d.decode(3, &floats(&[0.0, 0.0, 0.0]), 1_000_000), None);
+        let Some(Event::Reference { roll, pitch }) =
+            d.decode(3, &floats(&[0.1, 0.0, 0.0]), 1_100_000)
+        else {
+            panic!("no target reference");
+        };
+        assert!(roll.abs() < 1e-9 && (pitch + (1.0 / crate::units::G0).atan()).abs() < 1e-6);
+        assert_eq!(d.counters.missing_fields, 0);
+    }
 }
