@@ -39,6 +39,55 @@ struct Args {
     /// half, two thirds), their spread in sd and their correlation.
     #[arg(long)]
     study: Option<u64>,
+    /// With `--study`: end each flight after this many seconds.
+    #[arg(long)]
+    until_s: Option<f64>,
+    /// Instead of a trace: over this many flights of the kind, the noise
+    /// scale a tracker measures (the larger of the block sandwich and the
+    /// empirical variance over the white-noise one) at 20, 40 and 80
+    /// blocks: its quantiles.
+    #[arg(long)]
+    kappas: Option<u64>,
+}
+
+/// The noise scales of `--kappas` (see [`Args::kappas`]).
+fn kappas(k: Kind, base: u64, n: u64) {
+    let at = [20usize, 40, 80];
+    let rows: Vec<Vec<f64>> = (0..n)
+        .into_par_iter()
+        .filter_map(|i| {
+            let f = simulate(&k.scenario(k.mass, k.seconds, base + i));
+            let mut tracker = SegmentTracker::new(config().segments(f.ts), 1).ok()?;
+            let mut out = Vec::new();
+            for t in 0..f.roll.len() {
+                if tracker.push(t as f64 * f.ts, &[sample(&f.roll, t)]) && tracker.publishable() {
+                    let r = tracker.ratios();
+                    tracker.learn(&r, true);
+                    if at.contains(&tracker.blocks())
+                        && let Some(r) = r[0].as_ref()
+                    {
+                        out.push(r.var_sandwich.max(r.var_empirical) / r.var_white);
+                    }
+                }
+            }
+            (out.len() == at.len()).then_some(out)
+        })
+        .collect();
+    for (c, b) in at.iter().enumerate() {
+        let mut v: Vec<f64> = rows.iter().map(|r| r[c]).collect();
+        v.sort_by(f64::total_cmp);
+        let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+        println!(
+            "{b} blocks: kappa quantiles 1 % {:.2}, 5 % {:.2}, 25 % {:.2}, median {:.2}, 75 % {:.2}, 95 % {:.2} ({} flights)",
+            q(0.01),
+            q(0.05),
+            q(0.25),
+            q(0.5),
+            q(0.75),
+            q(0.95),
+            v.len()
+        );
+    }
 }
 
 /// Null_rate's calibrations per kind (flight `i` uses calibration `i % 10`).
@@ -67,7 +116,7 @@ fn z_at(r: &RunRatio, j: usize) -> f64 {
 }
 
 /// The fixed-split study of `--study` (see [`Args::study`]).
-fn study(k: Kind, base: u64, n: u64) {
+fn study(k: Kind, base: u64, n: u64, until_s: Option<f64>) {
     let rows: Vec<(Vec<[f64; 2]>, f64, f64)> = (0..n)
         .into_par_iter()
         .filter_map(|i| {
@@ -75,7 +124,8 @@ fn study(k: Kind, base: u64, n: u64) {
             let cfg = config();
             let mut tracker = SegmentTracker::new(cfg.segments(f.ts), 2).ok()?;
             let pitch = f.pitch.as_ref()?;
-            for t in 0..f.roll.len() {
+            let end = until_s.map_or(f.roll.len(), |u| ((u / f.ts) as usize).min(f.roll.len()));
+            for t in 0..end {
                 let s = [sample(&f.roll, t), sample(pitch, t)];
                 if tracker.push(t as f64 * f.ts, &s) && tracker.publishable() {
                     let r = tracker.ratios();
@@ -98,10 +148,13 @@ fn study(k: Kind, base: u64, n: u64) {
         let z0: Vec<f64> = rows.iter().map(|r| r.0[s][0]).collect();
         let z1: Vec<f64> = rows.iter().map(|r| r.0[s][1]).collect();
         let sd = |z: &[f64]| (z.iter().map(|v| v * v).sum::<f64>() / m).sqrt();
+        let mean = |z: &[f64]| z.iter().sum::<f64>() / m;
         println!(
-            "split at {name}: sd(z) roll {:.2}, pitch {:.2}; correlation {:+.2} ({m} flights)",
+            "split at {name}: sd(z) roll {:.2}, pitch {:.2}; mean(z) {:+.2}, {:+.2}; correlation {:+.2} ({m} flights)",
             sd(&z0),
             sd(&z1),
+            mean(&z0),
+            mean(&z1),
             correlation(&z0, &z1)
         );
     }
@@ -134,6 +187,68 @@ fn hac_correlation(x: &[f64], y: &[f64], lags: usize) -> f64 {
     bartlett_cross(x, y, lags) / (bartlett_cross(x, x, lags) * bartlett_cross(y, y, lags)).sqrt()
 }
 
+/// The residuals `e_b / sqrt(i_b)` about the two parts' ratios at a split
+/// before `j` (the change scan's robust scale), and the scales over
+/// white they give: the scan's, the per-block median's, medians of
+/// groups of 3 and 5 blocks, and the lag-1..3 autocorrelations.
+fn scales(r: &RunRatio, j: usize, p: &massest::estimate::change::Parts) -> String {
+    let ib: f64 = r.information[..j].iter().sum();
+    let v = p.before.var * ib;
+    let e: Vec<(f64, f64)> = r
+        .influence
+        .iter()
+        .zip(&r.information)
+        .enumerate()
+        .map(|(b, (h, i))| {
+            let d = if b < j { p.before.mean } else { p.after.mean };
+            (h - i * d, *i)
+        })
+        .collect();
+    let grouped = |g: usize| {
+        let mut m: Vec<f64> = e
+            .chunks(g)
+            .filter(|c| c.len() == g)
+            .map(|c| {
+                let (s, i) = c.iter().fold((0.0, 0.0), |a, x| (a.0 + x.0, a.1 + x.1));
+                s * s / i
+            })
+            .collect();
+        if m.is_empty() {
+            return f64::NAN;
+        }
+        m.sort_by(f64::total_cmp);
+        m[m.len() / 2] / 0.4549 / r.var_white
+    };
+    let z: Vec<f64> = e.iter().map(|(x, i)| x / i.sqrt()).collect();
+    let ac = |l: usize| {
+        let c: f64 = z.iter().zip(&z[l..]).map(|(a, b)| a * b).sum();
+        c / z.iter().map(|a| a * a).sum::<f64>()
+    };
+    let itot: f64 = e.iter().map(|x| x.1).sum();
+    let mean1 = e.iter().map(|x| x.0 * x.0).sum::<f64>() / itot;
+    let sd1 = (e
+        .iter()
+        .map(|x| (x.0 * x.0 - mean1 * x.1).powi(2))
+        .sum::<f64>())
+    .sqrt()
+        / itot;
+    let ex: Vec<f64> = e.iter().map(|x| x.0).collect();
+    let hac = bartlett_cross(&ex, &ex, 10) / itot;
+    format!(
+        "scan {:.2} mean1 {:.2} (sd {:.2}) hac10 {:.2} med1 {:.2} med3 {:.2} med5 {:.2} ac {:+.2} {:+.2} {:+.2}",
+        v / r.var_white,
+        mean1 / r.var_white,
+        sd1 / r.var_white,
+        hac / r.var_white,
+        grouped(1),
+        grouped(3),
+        grouped(5),
+        ac(1),
+        ac(2),
+        ac(3)
+    )
+}
+
 /// Sample `i` of one axis.
 fn sample(a: &AxisSeries, i: usize) -> AxisSample {
     AxisSample {
@@ -157,7 +272,11 @@ fn main() {
     let k = NULL_KINDS[args.kind as usize];
     let base = args.seed + 1_000_000 * args.kind;
     if let Some(n) = args.study {
-        study(k, base, n);
+        study(k, base, n, args.until_s);
+        return;
+    }
+    if let Some(n) = args.kappas {
+        kappas(k, base, n);
         return;
     }
     let seed = base + args.flight;
@@ -206,6 +325,7 @@ fn main() {
                     z_at(r, c.block).powi(2),
                     r.var / r.var_white
                 );
+                print!(" {};", scales(r, c.block, p));
             }
             if let (Some(a), Some(b)) = (ratios[0].as_ref(), ratios.get(1).and_then(|r| r.as_ref()))
             {
