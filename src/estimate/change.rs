@@ -31,13 +31,7 @@
 //! of a flight is taken on 20 blocks, and one three to ten times too small
 //! makes every later scan look unclean, so that no larger scale ever comes
 //! due and the small one stays (a lock: it raised the payload warnings of
-//! the null-rate run in docs/results.md, at statistics 30 to 67). Two
-//! cures. The scan's first scale is measured on the segment at the age of
-//! its last instrument refit (40 blocks, [`super::noise_scale`]), whose
-//! low tail is less deep: the paper scenario's warnings on unchanged
-//! flights came from first scales of 0.17 to 0.32 against a median of
-//! 0.69 (blocks about the parts scattered no more, so the next cure did
-//! not see them). And each
+//! the null-rate run in docs/results.md, at statistics 30 to 67). So each
 //! split is also tested against the blocks' own scale about the two parts'
 //! ratios, which the split's own hypothesis leaves change-free:
 //!
@@ -365,6 +359,22 @@ pub fn alarm_rate_per_hour(stat: f64, cfg: &ScanConfig, block_s: f64) -> f64 {
     let phi = (-0.5 * b * b).exp() / (2.0 * std::f64::consts::PI).sqrt();
     let w = (cfg.window_blocks.saturating_sub(cfg.min_after) as f64).max(2.0);
     (3600.0 / block_s) * TAIL_C * w.ln() * b * phi
+}
+
+/// How many times more often the whole pipeline's scan crosses a
+/// threshold on unchanged simulated flights than the Gaussian scan of
+/// [`alarm_rate_per_hour`] says: 10 payload warnings in 400 h of the
+/// null-rate benchmark (two 200 h runs, paper and mismatch vehicles, one
+/// and two axes; docs/results.md) against 0.01 per hour configured. The
+/// statistic's tail is heavier than the model's (a ratio that truly
+/// wanders on the mismatch vehicle, the noise scale's lock), so the
+/// threshold is set for the configured rate divided by this.
+pub const MEASURED_EXCESS: f64 = 2.5;
+
+/// The pipeline's threshold for `per_hour` payload warnings per flight
+/// hour: the Gaussian scan's for that rate over [`MEASURED_EXCESS`].
+pub fn pipeline_threshold(per_hour: f64, cfg: &ScanConfig, block_s: f64) -> f64 {
+    threshold_for_rate(per_hour / MEASURED_EXCESS, cfg, block_s)
 }
 
 /// The statistic threshold for `per_hour` false alarms per flight hour of

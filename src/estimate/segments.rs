@@ -13,9 +13,8 @@
 
 use super::axis_track::{AxisTrack, TrackConfig};
 use super::blocks::InstrumentModel;
-use super::change::{AxisBlocks, CLEAN_STAT, Candidate, ScanConfig, scan, threshold_for_rate};
+use super::change::{AxisBlocks, CLEAN_STAT, Candidate, ScanConfig, pipeline_threshold, scan};
 use super::fuse::Gaussian;
-use super::noise_scale::NoiseScale;
 use super::ratio::RatioEstimate;
 use super::segment_solve::RunRatio;
 use crate::error::{EstimateError, Result};
@@ -74,18 +73,11 @@ pub struct SegmentTracker {
     cfg: SegmentConfig,
     track: TrackConfig,
     axes: Vec<AxisTrack>,
-    /// The estimates' noise scale (first measured on [`KAPPA_BLOCKS`]).
-    kappa: NoiseScale,
-    /// The change scan's (first measured at the last refit's age:
-    /// [`super::noise_scale`]). The scan tests with the largest of its
-    /// last scales that came due: the empirical variance's own scatter
-    /// (about a third at 100 blocks) must not set the scan's variance at a
-    /// low point (a 6-sd false change on a 10-minute flight came from a
-    /// scale at half the segment's stated variance). A scale too small is
-    /// also replaced, split by split, by the blocks' own median scale
-    /// ([`super::change`]'s module docs). The estimates use the latest
-    /// scale: with the largest, LAND NOW came 3 s later.
-    scan_kappa: NoiseScale,
+    kappa: Vec<Option<f64>>,
+    /// Scales measured on clean scans, waiting for [`KAPPA_DELAY`] more.
+    kappa_pending: VecDeque<Vec<Option<f64>>>,
+    /// The last [`KAPPA_DELAY`] scales that came due.
+    kappa_recent: VecDeque<Vec<Option<f64>>>,
     last_a: Vec<Option<f64>>,
     scan: ScanConfig,
     threshold: f64,
@@ -137,16 +129,16 @@ impl SegmentTracker {
             min_before: MIN_BEFORE,
             robust_from: 0.0,
         };
-        let threshold = threshold_for_rate(cfg.false_alarms_per_hour, &scan, cfg.block_s);
+        let threshold = pipeline_threshold(cfg.false_alarms_per_hour, &scan, cfg.block_s);
         scan.robust_from = CLEAN_STAT.min(threshold);
-        let last_refit = track.refit_blocks.last().copied().unwrap_or(0);
         let tracks = (0..axes)
             .map(|_| AxisTrack::new(track.clone(), None, None))
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             axes: tracks,
-            kappa: NoiseScale::new(axes, KAPPA_BLOCKS, KAPPA_BLOCKS, KAPPA_DELAY),
-            scan_kappa: NoiseScale::new(axes, last_refit, KAPPA_BLOCKS, KAPPA_DELAY),
+            kappa: vec![None; axes],
+            kappa_pending: VecDeque::new(),
+            kappa_recent: VecDeque::new(),
             last_a: vec![None; axes],
             track,
             scan,
@@ -176,8 +168,7 @@ impl SegmentTracker {
             .collect();
         self.times.clear();
         self.times_first = 0;
-        self.kappa.drop_pending();
-        self.scan_kappa.drop_pending();
+        self.kappa_pending.clear();
         self.block = 0;
         self.in_block = 0;
         self.after_change = false;
@@ -274,30 +265,62 @@ impl SegmentTracker {
     /// it the variance the scan tests against; and the scan cannot see a
     /// change in the last `MIN_AFTER` blocks. So a new scale is taken only
     /// `KAPPA_DELAY` blocks after it was measured, when every scan since
-    /// then was `clean` (no candidate at three sd; [`NoiseScale::learn`]).
-    /// The first scale of a flight is taken at once: without it there is
-    /// no scan to say "clean" (a prior of the paper scenario's value
-    /// instead let a mismatched vehicle raise 26 false warnings in 100
-    /// flights: too small a scale never looks clean enough to be
-    /// corrected); the scan's first waits for the last refit's age
-    /// ([`super::noise_scale`]: a first scale on 20 blocks is often too
-    /// small, and the scan then locks on it).
+    /// then was `clean` (no candidate at three sd). The first scale of a
+    /// flight is taken at once: without it there is no scan to say
+    /// "clean" (a prior of the paper scenario's value instead let a
+    /// mismatched vehicle raise 26 false warnings in 100 flights: too small
+    /// a scale never looks clean enough to be corrected).
     pub fn learn(&mut self, ratios: &[Option<RunRatio>], clean: bool) {
         let n = self.blocks();
-        let scales: Vec<Option<f64>> = ratios
+        if !clean {
+            self.kappa_pending.clear();
+        }
+        let measured: Vec<Option<f64>> = ratios
             .iter()
             .map(|r| {
                 let r = r.as_ref()?;
-                (r.var_white > 0.0).then(|| r.var_sandwich.max(r.var_empirical) / r.var_white)
+                (n >= KAPPA_BLOCKS && r.var_white > 0.0)
+                    .then(|| r.var_sandwich.max(r.var_empirical) / r.var_white)
             })
             .collect();
         for (i, r) in ratios.iter().enumerate() {
             if let Some(r) = r {
                 self.last_a[i] = Some(r.a);
             }
+            if self.kappa[i].is_none() && measured[i].is_some() {
+                self.kappa[i] = measured[i];
+            }
         }
-        self.kappa.learn(&scales, n, clean);
-        self.scan_kappa.learn(&scales, n, clean);
+        if clean {
+            self.kappa_pending.push_back(measured);
+        }
+        if self.kappa_pending.len() > KAPPA_DELAY {
+            let due = self.kappa_pending.pop_front().unwrap_or_default();
+            for (k, m) in self.kappa.iter_mut().zip(&due) {
+                if m.is_some() {
+                    *k = *m;
+                }
+            }
+            self.kappa_recent.push_back(due);
+            if self.kappa_recent.len() > KAPPA_DELAY {
+                self.kappa_recent.pop_front();
+            }
+        }
+    }
+
+    /// The noise scale the scan tests with: the largest of the last scales
+    /// that came due. (A scale too small is replaced, split by split, by
+    /// the blocks' own median scale: [`super::change`]'s module docs.) The empirical variance's own scatter (about a third
+    /// at 100 blocks) must not set the scan's variance at a low point: a
+    /// 6-sd false change on a 10-minute flight came from a scale at half
+    /// the segment's stated variance. (The estimates themselves use the
+    /// latest scale: with the largest, LAND NOW came 3 s later.)
+    fn scan_kappa(&self, i: usize) -> Option<f64> {
+        self.kappa_recent
+            .iter()
+            .filter_map(|m| m[i])
+            .chain(self.kappa[i])
+            .reduce(f64::max)
     }
 
     /// Axis `i` over blocks `lo..hi` of the segment (None: no estimate).
@@ -307,7 +330,7 @@ impl SegmentTracker {
         if n != self.blocks() || hi > n || hi < lo + MIN_AFTER {
             return None;
         }
-        track.ratio(lo, hi, self.kappa.latest(i)).ok()
+        track.ratio(lo, hi, self.kappa[i]).ok()
     }
 
     /// The most likely change in the current segment, given its ratios;
@@ -323,7 +346,7 @@ impl SegmentTracker {
                     a: r.a,
                     influence: &r.influence,
                     information: &r.information,
-                    var_floor: r.var_white * self.scan_kappa.largest_recent(*i)?,
+                    var_floor: r.var_white * self.scan_kappa(*i)?,
                     robust: true,
                 })
             })
@@ -348,8 +371,7 @@ impl SegmentTracker {
             track.restart_at(block, *a)?;
         }
         self.after_change = true;
-        self.kappa.drop_pending();
-        self.scan_kappa.drop_pending();
+        self.kappa_pending.clear();
         Ok(())
     }
 
@@ -357,17 +379,15 @@ impl SegmentTracker {
     pub fn other_methods(&self) -> Vec<OtherMethods> {
         self.axes
             .iter()
-            .enumerate()
-            .map(|(i, t)| {
+            .zip(&self.kappa)
+            .map(|(t, k)| {
                 let enough = t.blocks().len() >= 2;
                 OtherMethods {
                     ls: enough
                         .then(|| t.ls_ratio().ok())
                         .flatten()
                         .map(|(a, var)| Gaussian::new(a, var)),
-                    paper: enough
-                        .then(|| t.paper_ratio(self.kappa.latest(i)).ok())
-                        .flatten(),
+                    paper: enough.then(|| t.paper_ratio(*k).ok()).flatten(),
                 }
             })
             .collect()
