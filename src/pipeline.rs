@@ -20,13 +20,13 @@
 //!    that a payload picked up on the ground is reported at take-off;
 //! 4. the detector decides LAND NOW on the segment's mass.
 //!
-//! Where the samples carry the vertical channel, the thrust channel runs
-//! beside it on every sample ([`crate::decide::thrust_decider`]): a step
-//! it decides is a payload (reported at once, the drag segment split at
-//! it) or a loss of thrust (said so, never a payload); after a payload,
-//! LAND NOW decides at each of its blocks on its mass fused with the drag
-//! channel's. The history is [`crate::decide::history`]'s. The clock is
-//! the samples' own time, so a replay decides exactly as the daemon.
+//! Where the samples carry the vertical channel, the thrust channel runs beside
+//! it on every sample ([`crate::decide::thrust_decider`]): a step it decides is
+//! a payload (reported at once, the drag segment split at it) or a loss of
+//! thrust (said so, never a payload); after a payload, LAND NOW decides at each
+//! of its blocks on its mass fused with the drag channel's. The history is
+//! [`crate::decide::history`]'s. The clock is the samples' own time, so a
+//! replay decides exactly as the daemon.
 
 use crate::decide::change_decider::ChangeDecider;
 use crate::decide::history::History;
@@ -60,8 +60,7 @@ pub struct Pipeline {
     history: History,
     t_s: f64,
     thrust: Option<ThrustDecider>,
-    /// A change the thrust channel decided, at which the drag segment is
-    /// still to be split, s.
+    /// A thrust change at which the drag segment is still to be split, s.
     split_at_s: Option<f64>,
 }
 
@@ -97,9 +96,8 @@ impl Pipeline {
         })
     }
 
-    /// The same with the thrust channel beside the drag channel, for
-    /// samples that carry the vertical channel (absolute with a thrust
-    /// calibration `cal`).
+    /// The same with the thrust channel beside the drag channel, for samples
+    /// that carry the vertical channel (absolute with a calibration `cal`).
     pub fn with_thrust(
         mut self,
         cfg: ThrustConfig,
@@ -114,8 +112,8 @@ impl Pipeline {
         self.ts
     }
 
-    /// Takes over what `old` flew (segments, changes, the flight to compare
-    /// the next with): the same vehicle at another IMU rate.
+    /// Takes over what `old` flew (segments, changes, the last flight): the
+    /// same vehicle at another IMU rate.
     pub fn continue_from(&mut self, mut old: Pipeline) {
         old.break_segment();
         self.history.continue_from(old.history);
@@ -185,9 +183,8 @@ impl Pipeline {
         Some(self.output(s.sensor_s, mass, ratio, start, d.change, d.alerts))
     }
 
-    /// The sensor time of the sample expected to close the open block
-    /// (the next decision), s: lets a caller hand samples over once per
-    /// decision instead of once per sample.
+    /// The sensor time of the sample expected to close the open block (the
+    /// next decision), s: a caller hands samples over once per decision.
     pub fn next_decision_s(&self) -> f64 {
         self.t_s + self.tracker.samples_to_block_end() as f64 * self.ts
     }
@@ -271,8 +268,7 @@ impl Pipeline {
     }
 
     /// Every method over the current segment of every axis
-    /// ([`method_estimates`]). Between flights: those of the flight that
-    /// ended.
+    /// ([`method_estimates`]); between flights, those of the flight that ended.
     pub fn method_estimates(&self) -> MethodEstimates {
         let seg = self.history.current();
         if let (None, Some(ended)) = (seg, self.history.ended_flight()) {

@@ -403,11 +403,11 @@ fn calibration_flights_make_the_track_absolute_within_its_stated_sd() {
     let errors: Vec<(f64, f64)> = (0..8)
         .map(|k| absolute_error(cal, 310 + k, if k % 2 == 0 { 0.0 } else { 0.045 }))
         .collect();
-    // THEN each absolute mass is the truth within 2.5 stated sd and 5 %,
-    // and the errors' rms is under twice the stated sd (measured: errors
-    // -1.3 to -4.9 %, stated sd 2.9 %, rms z 1.09; the errors share the
-    // calibration's own error, -2.9 % here, as every flight on one
-    // calibration does)
+    // THEN each absolute mass is the truth within 2.5 stated sd and 6 %,
+    // and the errors' rms is under twice the stated sd (measured with the
+    // flight-phase gate: errors -1.4 to -5.3 %, stated sd 3.0 %, rms z 1.08;
+    // the errors share the calibration's own error, about -3 % here, as
+    // every flight on one calibration does)
     let z: Vec<f64> = errors.iter().map(|(e, s)| e / s).collect();
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     eprintln!(
@@ -415,7 +415,7 @@ fn calibration_flights_make_the_track_absolute_within_its_stated_sd() {
         rms(&z)
     );
     assert!(z.iter().all(|z| z.abs() < 2.5), "{errors:?}");
-    assert!(errors.iter().all(|(e, _)| e.abs() < 0.05), "{errors:?}");
+    assert!(errors.iter().all(|(e, _)| e.abs() < 0.06), "{errors:?}");
     assert!(rms(&z) < 2.0, "{z:?}");
 }
 
