@@ -1,7 +1,6 @@
 //! The thrust channel's settings, with their units, defaults and ranges,
 //! checked once in [`ThrustConfig::validate`].
 
-use super::phase::PhaseLimits;
 use crate::error::{EstimateError, Result};
 use crate::thrust_curve::ThrustCurve;
 use serde::{Deserialize, Serialize};
@@ -147,6 +146,37 @@ impl ThrustConfig {
                 "thrust curve out of range".into(),
             )),
             None => Ok(()),
+        }
+    }
+}
+
+/// The phase gate's limits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PhaseLimits {
+    /// Largest `|f_z - g|` of a block mean, m/s^2.
+    pub max_block_accel: f64,
+    /// Largest fall of `ln cbar` below its mean.
+    pub max_command_drop: f64,
+    /// Largest rise of `ln cbar` above its mean.
+    pub max_command_rise: f64,
+    /// Band of `ln cbar` about its mean that counts as steady.
+    pub settle_band: f64,
+    /// Largest step of `ln cbar` from the block before (a manoeuvre under way).
+    pub max_command_step: f64,
+    /// Blocks left out after any block this gate left out (the
+    /// manoeuvre's wake: the inflow and the controller settling).
+    pub recover_blocks: usize,
+}
+
+impl Default for PhaseLimits {
+    fn default() -> Self {
+        Self {
+            max_block_accel: 2.5,
+            max_command_drop: 0.15,
+            max_command_rise: 0.3,
+            settle_band: 0.06,
+            max_command_step: 0.3,
+            recover_blocks: 3,
         }
     }
 }

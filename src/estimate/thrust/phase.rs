@@ -52,6 +52,7 @@
 //! 0.5 to 1 s after it, as without the gate.
 
 use super::blocks::Block;
+use super::config::PhaseLimits;
 use crate::units::G0;
 
 /// Time constant of the command's mean, s.
@@ -61,37 +62,6 @@ pub const SETTLE_BLOCKS: usize = 6;
 /// Consecutive blocks of a steady command beyond the drop or rise limit
 /// after which that command is the new level (10 s at 0.5 s blocks).
 pub const REANCHOR_BLOCKS: usize = 20;
-
-/// The phase gate's limits.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct PhaseLimits {
-    /// Largest `|f_z - g|` of a block mean, m/s^2.
-    pub max_block_accel: f64,
-    /// Largest fall of `ln cbar` below its mean.
-    pub max_command_drop: f64,
-    /// Largest rise of `ln cbar` above its mean.
-    pub max_command_rise: f64,
-    /// Band of `ln cbar` about its mean that counts as steady.
-    pub settle_band: f64,
-    /// Largest step of `ln cbar` from the block before (a manoeuvre under way).
-    pub max_command_step: f64,
-    /// Blocks left out after any block this gate left out (the
-    /// manoeuvre's wake: the inflow and the controller settling).
-    pub recover_blocks: usize,
-}
-
-impl Default for PhaseLimits {
-    fn default() -> Self {
-        Self {
-            max_block_accel: 2.5,
-            max_command_drop: 0.15,
-            max_command_rise: 0.3,
-            settle_band: 0.06,
-            max_command_step: 0.3,
-            recover_blocks: 3,
-        }
-    }
-}
 
 /// Blocks left out, per reason.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
