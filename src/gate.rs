@@ -98,6 +98,9 @@ pub struct Gate {
     landed: Option<bool>,
     last_t_us: Option<u64>,
     intervals: Vec<f64>,
+    /// The same intervals sorted (kept so by insertion: the median is read,
+    /// not sorted for, on every sample a jittery clock gives).
+    sorted: Vec<f64>,
     next_interval: usize,
     /// The median of `intervals`, refreshed as they change (not per call:
     /// three calls a sample made sorting the window a third of replay's time).
@@ -127,6 +130,7 @@ impl Gate {
             landed: None,
             last_t_us: None,
             intervals: Vec::with_capacity(cfg.rate_window),
+            sorted: Vec::with_capacity(cfg.rate_window),
             next_interval: 0,
             period: None,
             near_n: 0,
@@ -210,9 +214,7 @@ impl Gate {
         if self.intervals.len() < self.cfg.rate_window.min(8) {
             return None;
         }
-        let mut v = self.intervals.clone();
-        v.sort_by(f64::total_cmp);
-        Some(v[v.len() / 2])
+        Some(self.sorted[self.sorted.len() / 2])
     }
 
     /// Gates one sample.
@@ -317,9 +319,14 @@ impl Gate {
         if self.intervals.len() < self.cfg.rate_window {
             self.intervals.push(dt);
         } else {
-            self.intervals[self.next_interval] = dt;
+            let old = std::mem::replace(&mut self.intervals[self.next_interval], dt);
+            if let Ok(i) = self.sorted.binary_search_by(|v| v.total_cmp(&old)) {
+                self.sorted.remove(i);
+            }
             self.next_interval = (self.next_interval + 1) % self.cfg.rate_window;
         }
+        let at = self.sorted.partition_point(|v| v.total_cmp(&dt).is_lt());
+        self.sorted.insert(at, dt);
         // the median moves only when an interval off it enters the window
         if known.is_none_or(|p| (dt - p).abs() > 1e-9 * p)
             || self.intervals.len() < self.cfg.rate_window
