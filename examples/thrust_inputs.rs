@@ -6,6 +6,8 @@
 //! and the share of flight samples that carry a vertical sample. A
 //! markdown table on stdout (docs/thrust-inputs.md is its output).
 
+#[path = "common/real_logs.rs"]
+mod real_logs;
 use massest::ingest::{LogStats, read_log};
 use massest::settings;
 use std::path::PathBuf;
@@ -13,12 +15,7 @@ use std::path::PathBuf;
 fn main() -> anyhow::Result<()> {
     let mut files: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
     if files.is_empty() {
-        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real-flight-logs");
-        files = std::fs::read_dir(&dir)?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x != "md"))
-            .collect();
-        files.sort();
+        files = real_logs::real_logs()?;
     }
     // the lowest IMU rate floor the configuration takes: most ArduCopter logs are 25 Hz
     let mut c = settings::defaults();

@@ -18,13 +18,14 @@
 //! "track z" the relative mass track's blocks against the segment's start
 //! in units of their stated sd (flat within it: an rms near 1).
 
+#[path = "common/real_logs.rs"]
+mod real_logs;
 use massest::estimate::thrust::{ThrustConfig, ThrustTracker};
 use massest::ingest::read_log;
 use massest::sample::{FlightSample, Input};
 use massest::settings;
 use massest::sim::{Mismatch, Scenario, VerticalScenario, simulate};
 use rayon::prelude::*;
-use std::path::PathBuf;
 
 /// Changes and flight time of some flights.
 #[derive(Debug, Clone, Copy, Default)]
@@ -148,12 +149,7 @@ fn row(kind: &str, c: Count) {
 }
 
 fn real_flights() -> anyhow::Result<Vec<(String, Vec<FlightSample>)>> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real-flight-logs");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x != "md"))
-        .collect();
-    files.sort();
+    let files = real_logs::real_logs()?;
     let reader = settings::reader(&settings::defaults());
     let mut out = Vec::new();
     for path in files {

@@ -7,6 +7,8 @@
 //! saturated and aggressive samples, `y` and the scan. What a false change
 //! on a real flight is made of (`--all` prints every block).
 
+#[path = "common/real_logs.rs"]
+mod real_logs;
 use massest::estimate::thrust::{ThrustConfig, ThrustOutput, ThrustTracker};
 use massest::ingest::read_log;
 use massest::sample::{FlightSample, Input};
@@ -27,12 +29,7 @@ fn main() -> anyhow::Result<()> {
     let context = take_value(&mut args, "--context").unwrap_or(6);
     let mut files: Vec<PathBuf> = args.iter().map(PathBuf::from).collect();
     if files.is_empty() {
-        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real-flight-logs");
-        files = std::fs::read_dir(&dir)?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x != "md"))
-            .collect();
-        files.sort();
+        files = real_logs::real_logs()?;
     }
     let c = settings::defaults();
     let reader = settings::reader(&c);

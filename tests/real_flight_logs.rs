@@ -12,43 +12,14 @@
 
 use massest::calibration::Calibration;
 use massest::logs::LogFormat;
-use massest::logs::simulated::write_flight;
-use massest::mavlink::flight_log::LogOptions;
-use massest::replay::{FileStatus, ReplayConfig, Summary, replay};
+use massest::replay::{FileStatus, Summary};
 use massest::settings;
-use massest::sim::{Scenario, simulate};
+mod support;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
-
-fn dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real-flight-logs")
-}
+use support::real_flights::{dir, names, run, simulated_calibration};
 
 fn expected() -> serde_json::Value {
     serde_json::from_str(include_str!("data/real_flight_logs_counts.json")).unwrap()
-}
-
-/// A calibration from a simulated 455 g flight (the paper's vehicle).
-fn simulated_calibration() -> Calibration {
-    let mut s = Scenario::paper(0.455, 1).with_duration(30.0);
-    s.pitch = true;
-    let mut bytes = Vec::new();
-    write_flight(&mut bytes, &s, &simulate(&s), &LogOptions::default()).unwrap();
-    let d = settings::defaults();
-    massest::calibrate_logs::calibrate(
-        vec![("ref".to_string(), 0.455, &bytes[..])],
-        &settings::calibrate(&d, None),
-        &settings::driver(&d),
-        0,
-    )
-    .unwrap()
-}
-
-fn run(name: &str, cfg: &ReplayConfig, cal: Option<&Calibration>) -> Summary {
-    let path = dir().join(name);
-    let bytes = std::fs::read(&path)
-        .unwrap_or_else(|e| panic!("{}: {e} (the shared real flight logs)", path.display()));
-    replay(&bytes[..], name, cfg, cal, |_| {}).unwrap()
 }
 
 /// No alert of any kind (no payload warning, no LAND NOW, no INFO) and
@@ -75,11 +46,7 @@ fn sixteen_real_flights_are_read_as_pymavlink_and_pyulog_read_them_and_raise_no_
     let exp = expected();
     let logs = exp["logs"].as_object().unwrap();
     assert_eq!(logs.len(), 16, "the expected counts cover the 16 flights");
-    let on_disk = std::fs::read_dir(dir())
-        .unwrap_or_else(|e| panic!("{}: {e}", dir().display()))
-        .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter(|n| n != "README.md")
-        .count();
+    let on_disk = names().len();
     assert_eq!(on_disk, 16, "{}", dir().display());
     let cfg = settings::replay(&settings::defaults());
     let cal = simulated_calibration();

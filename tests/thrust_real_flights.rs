@@ -12,14 +12,11 @@
 //! named in [`OPEN`] with what they raise, so that the test fails when
 //! they raise more, or when any other flight raises anything.
 
-use massest::calibration::Calibration;
-use massest::logs::simulated::write_flight;
-use massest::mavlink::flight_log::LogOptions;
 use massest::pipeline::Channel;
-use massest::replay::{FileStatus, ReplayConfig, Summary, replay};
+use massest::replay::{FileStatus, Summary};
 use massest::settings;
-use massest::sim::{Scenario, simulate};
-use std::path::PathBuf;
+mod support;
+use support::real_flights::{dir, names, run, simulated_calibration};
 
 /// The flights with a false thrust change left (docs/thrust.md): at most
 /// one change each, never an alert uncalibrated.
@@ -29,47 +26,11 @@ const OPEN: [&str; 3] = [
     "peterbarker_3.BIN",
 ];
 
-fn dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real-flight-logs")
-}
-
-fn names() -> Vec<String> {
-    let mut n: Vec<String> = std::fs::read_dir(dir())
-        .unwrap_or_else(|e| panic!("{}: {e} (the shared real flight logs)", dir().display()))
-        .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter(|n| n != "README.md")
-        .collect();
-    n.sort();
-    n
-}
-
-fn run(name: &str, cfg: &ReplayConfig, cal: Option<&Calibration>) -> Summary {
-    let path = dir().join(name);
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    replay(&bytes[..], name, cfg, cal, |_| {}).unwrap()
-}
-
 fn thrust_changes(s: &Summary) -> usize {
     s.changes
         .iter()
         .filter(|c| c.channel == Channel::Thrust)
         .count()
-}
-
-/// A drag calibration from a simulated 455 g flight with both axes.
-fn simulated_calibration() -> Calibration {
-    let mut s = Scenario::paper(0.455, 1).with_duration(30.0);
-    s.pitch = true;
-    let mut bytes = Vec::new();
-    write_flight(&mut bytes, &s, &simulate(&s), &LogOptions::default()).unwrap();
-    let d = settings::defaults();
-    massest::calibrate_logs::calibrate(
-        vec![("ref".to_string(), 0.455, &bytes[..])],
-        &settings::calibrate(&d, None),
-        &settings::driver(&d),
-        0,
-    )
-    .unwrap()
 }
 
 /// GIVEN the sixteen real flights WHEN replayed with the thrust channel

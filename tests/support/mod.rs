@@ -7,3 +7,7 @@ pub mod corpus;
 // the onboard formats' cases
 #[allow(dead_code)]
 pub mod onboard_corpus;
+
+// the shared real flight logs
+#[allow(dead_code)]
+pub mod real_flights;
