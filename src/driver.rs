@@ -194,7 +194,7 @@ impl Driver {
 
     fn disarmed(&mut self, unix_s: u64) {
         if let Some(p) = self.pipeline.as_mut() {
-            p.break_segment();
+            p.end_flight();
         }
         if !self.capture.as_ref().is_some_and(|(_, until)| *until) {
             return;

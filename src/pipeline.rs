@@ -6,27 +6,23 @@
 //! the segment estimator's open block ([`crate::estimate::segments`]).
 //! Every closed block (`solve_every_s`):
 //!
-//! 1. the IV over the current segment (all usable data since take-off or
-//!    since the last change, capped at `max_segment_s`) gives the ratio per
-//!    axis; the calibrated drag law of each axis makes it a mass, fused
-//!    over axes by the variances ([`crate::decide::mass_map`]);
-//! 2. the change scan looks for a change time in the last `window_s`; one
-//!    whose statistic `T = r^2 w` exceeds the threshold of the configured
-//!    false-alarm rate, that the parts solved on their own confirm, and
-//!    whose size is at least `payload_step_kg` splits the segment there and
-//!    is reported with the change and its sd
+//! 1. the IV over the current segment (capped at `max_segment_s`) gives the
+//!    ratio per axis, pooled with the span's other segments (since take-off
+//!    or the last change, [`crate::decide::pooled_segments`]); the drag law
+//!    of each axis makes it a mass, fused over axes ([`crate::decide::mass_map`]);
+//! 2. the change scan looks for a change in the last `window_s`; one whose
+//!    `T = r^2 w` exceeds the threshold, that the parts solved alone confirm,
+//!    of at least `payload_step_kg`, splits the segment and is reported
 //!    ([`crate::decide::change_decider`]);
-//! 3. a new flight's first segment is compared with the last flight's, so
-//!    that a payload picked up on the ground is reported at take-off;
-//! 4. the detector decides LAND NOW on the segment's mass.
+//! 3. a new flight's first segment is compared with the last flight's (a
+//!    payload picked up on the ground); 4. LAND NOW is decided on the mass.
 //!
 //! Where the samples carry the vertical channel, the thrust channel runs beside
 //! it on every sample ([`crate::decide::thrust_decider`]): a step it decides is
 //! a payload (reported at once, the drag segment split at it) or a loss of
 //! thrust (said so, never a payload); after a payload, LAND NOW decides at each
-//! of its blocks on its mass fused with the drag channel's. The history is
-//! [`crate::decide::history`]'s. The clock is the samples' own time, so a
-//! replay decides exactly as the daemon.
+//! of its blocks on its mass fused with the drag channel's. The clock is the
+//! samples' own time, so a replay decides exactly as the daemon.
 
 use crate::decide::change_decider::ChangeDecider;
 use crate::decide::history::History;
@@ -50,8 +46,7 @@ use crate::sample::FlightSample;
 /// The running pipeline.
 #[derive(Debug, Clone)]
 pub struct Pipeline {
-    /// Sample time, s.
-    ts: f64,
+    ts: f64, // sample time, s
     masses: MassMap,
     tracker: SegmentTracker,
     ekfs: Vec<Ekf>,
@@ -123,7 +118,6 @@ impl Pipeline {
     /// ends; the next flight's first segment is compared with it.
     pub fn break_segment(&mut self) {
         let (tracker, ekfs) = (&self.tracker, &self.ekfs);
-        // what the summary reports once the flight is over
         self.history
             .end_flight(|seg| method_estimates(Some(&seg.ratio), tracker.other_methods(), ekfs));
         self.tracker.new_flight();
@@ -135,6 +129,12 @@ impl Pipeline {
         for ekf in &mut self.ekfs {
             ekf.restart_kinematics();
         }
+    }
+
+    /// A disarm: [`Pipeline::break_segment`], and the next segment starts a span.
+    pub fn end_flight(&mut self) {
+        self.break_segment();
+        self.history.end_span();
     }
 
     /// Feeds one sample (one entry per axis) at time `t_s`; returns an output
@@ -155,15 +155,7 @@ impl Pipeline {
     pub fn push_sample(&mut self, s: &FlightSample) -> Option<Output> {
         let thrust = self.push_thrust(s);
         let axes = self.ekfs.len().min(s.axes.len());
-        let drag = self.push(s.sensor_s, &s.axes[..axes]);
-        match (drag, thrust) {
-            (Some(mut d), Some(t)) => {
-                d.change = t.change.or(d.change);
-                d.alerts.splice(0..0, t.alerts);
-                Some(d)
-            }
-            (d, t) => d.or(t),
-        }
+        Output::merged(self.push(s.sensor_s, &s.axes[..axes]), thrust)
     }
 
     /// The thrust channel on one sample ([`ThrustDecider::decide`]).
@@ -177,7 +169,9 @@ impl Pipeline {
             self.split_at_s = Some(c.t_s);
         }
         let seg = self.history.current();
-        let mass = d.landing.or(seg.and_then(|c| c.mass));
+        let mass = d.landing.or(self
+            .history
+            .span_mass(&self.masses, seg.and_then(|c| c.mass)));
         let ratio = seg.map(|c| c.ratio.clone()).unwrap_or_default();
         let start = seg.map(|c| c.t_start_s);
         Some(self.output(s.sensor_s, mass, ratio, start, d.change, d.alerts))
@@ -232,6 +226,7 @@ impl Pipeline {
             self.history.record(c);
             alerts.extend(c.payload().and_then(|pc| self.detector.payload(t, &pc)));
         }
+        let mass = self.history.span_mass(&self.masses, mass);
         let seg = self.history.current();
         let landing = self.thrust.as_ref().and_then(|th| th.mass_with_drag(seg));
         // with the thrust channel's mass, LAND NOW decides at its blocks
@@ -276,6 +271,11 @@ impl Pipeline {
         }
         let ivb = seg.map(|s| s.ratio.as_slice());
         method_estimates(ivb, self.tracker.other_methods(), &self.ekfs)
+    }
+
+    /// What it flew: segments, changes, the spans pooled.
+    pub fn history(&self) -> &History {
+        &self.history
     }
 
     /// Closed segments and the current one, oldest first.

@@ -5,6 +5,8 @@
 //! given in log time, with the sensor time beside where it helps.
 
 use crate::calibration::Calibration;
+use crate::decide::mass_map::MassMap;
+use crate::decide::pooled_segments::Pooled;
 use crate::detect::{Alert, Severity};
 use crate::driver::{Driver, DriverConfig, Event};
 use crate::estimate::Method;
@@ -150,6 +152,75 @@ pub struct SegmentSummary {
     pub axes: Vec<String>,
 }
 
+/// One axis's ratio pooled over a span's segments by inverse variance,
+/// its sd inflated by the segments' scatter (`crate::decide::pooled_segments`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PooledAxis {
+    /// The pooled ratio, 1/s.
+    pub ratio: f64,
+    /// Its sd, `factor` times the inverse-variance sd, 1/s.
+    pub sd: f64,
+    /// Segments pooled (those with a ratio on this axis).
+    pub segments: usize,
+    /// The segments' scatter about the pool, `sum (a_k - a)^2 / sd_k^2`.
+    pub chi2: f64,
+    /// Its degrees of freedom, `segments - 1`.
+    pub dof: usize,
+    /// `max(1, sqrt(chi2 / dof))`, the sd's inflation.
+    pub factor: f64,
+}
+
+impl PooledAxis {
+    fn of(p: &Pooled) -> Self {
+        Self {
+            ratio: p.ratio.mean,
+            sd: p.ratio.sd(),
+            segments: p.segments,
+            chi2: p.chi2,
+            dof: p.dof,
+            factor: p.factor,
+        }
+    }
+}
+
+/// The ratios of a summary pooled over segments, per axis.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct PooledSummary {
+    /// Since take-off or the last decided change (flight-mode, IMU-rate
+    /// and gap splits are not changes): what `mass_kg` is made of.
+    pub flight: BTreeMap<String, PooledAxis>,
+    /// Since the last decided change, across the log's flights: for
+    /// comparison only (the same vehicle and mass where no change was found).
+    pub since_change: BTreeMap<String, PooledAxis>,
+}
+
+impl PooledSummary {
+    fn of(p: &Pipeline, axes: &[&str]) -> Self {
+        let named = |pooled: Vec<Option<Pooled>>| {
+            axes.iter()
+                .zip(pooled)
+                .filter_map(|(n, q)| Some((n.to_string(), PooledAxis::of(&q?))))
+                .collect()
+        };
+        Self {
+            flight: named(p.history().pooled(axes.len())),
+            since_change: named(p.history().pooled_since_change(axes.len())),
+        }
+    }
+}
+
+/// The mass of a span's pooled ratios through the pipeline's drag laws.
+fn pooled_mass(p: &Pipeline, axes: usize) -> Option<crate::drag_law::MassEstimate> {
+    let masses = MassMap::new(p.laws().map(<[_]>::to_vec), axes).ok()?;
+    let pooled: Vec<_> = p
+        .history()
+        .pooled(axes)
+        .iter()
+        .map(|q| q.map(|q| q.ratio))
+        .collect();
+    masses.fused_gaussians(&pooled)
+}
+
 /// One decided change of a summary (interface.md), log time.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ChangeSummary {
@@ -252,7 +323,8 @@ pub struct Summary {
     pub note: String,
     /// Measured IMU rate, Hz.
     pub imu_rate_hz: Option<f64>,
-    /// Final mass, kg.
+    /// Final mass, kg: the span since take-off or the last change, its
+    /// segments pooled (`pooled.flight`).
     pub mass_kg: Option<f64>,
     /// Its sd, kg.
     pub mass_sd_kg: Option<f64>,
@@ -264,6 +336,8 @@ pub struct Summary {
     pub estimates: BTreeMap<String, MethodSummary>,
     /// The segments, oldest first.
     pub segments: Vec<SegmentSummary>,
+    /// The ratios pooled over the segments of a span.
+    pub pooled: PooledSummary,
     /// The changes decided.
     pub changes: Vec<ChangeSummary>,
     /// Every alert raised.
@@ -298,6 +372,7 @@ impl Summary {
             method: Method::Ivb.name().to_string(),
             estimates: BTreeMap::new(),
             segments: Vec::new(),
+            pooled: PooledSummary::default(),
             changes: Vec::new(),
             alerts: Vec::new(),
             notes: Vec::new(),
@@ -592,23 +667,28 @@ fn summarise(
         .pipeline
         .map(|p| method_summaries(p, &o.axes))
         .unwrap_or_default();
-    // the headline is the named method's estimate, the same numbers
+    // the headline is the named method's (ivb) ratios pooled over the
+    // span since take-off: with one segment, exactly estimates.ivb's mass
     let method = Method::Ivb.name();
-    let headline = estimates.get(method);
+    let mass = o.pipeline.and_then(|p| pooled_mass(p, o.axes.len()));
     Summary {
         file: file.to_string(),
         format: Some(stats.format),
         status,
         note,
         imu_rate_hz: stats.imu_rate_hz,
-        mass_kg: headline.and_then(|e| e.mass_kg),
-        mass_sd_kg: headline.and_then(|e| e.mass_sd_kg),
+        mass_kg: mass.map(|m| m.mass),
+        mass_sd_kg: mass.map(|m| m.sd()),
         payload_change_kg: o.last.and_then(|l| l.change_kg),
         method: method.to_string(),
         estimates,
         segments: o
             .pipeline
             .map(|p| segment_summaries(p, &o.axes, o.to_log))
+            .unwrap_or_default(),
+        pooled: o
+            .pipeline
+            .map(|p| PooledSummary::of(p, &o.axes))
             .unwrap_or_default(),
         changes: o
             .pipeline

@@ -1,9 +1,23 @@
 //! What the pipeline remembers of the flying: the closed segments, the
 //! current one, the last flight's last segment until this flight's is
-//! compared with it, the changes decided, and every method on the flight
-//! that ended (what a summary reports between flights).
+//! compared with it, the changes decided, every method on the flight
+//! that ended (what a summary reports between flights), and where the
+//! current span starts: the segments since take-off or since the last
+//! decided change, pooled into the published ratio
+//! ([`super::pooled_segments`]).
+//!
+//! Span boundaries: a decided change (inside the flight, between flights,
+//! the thrust channel's) and the end of a flight (a disarm,
+//! [`History::end_span`]). A segment that ends for another reason (a
+//! flight mode under `auto`, a new IMU rate, a gap, a reported landing
+//! while armed) stays in the span. A second, longer span runs from the
+//! last decided change only, across flights: the same vehicle and mass
+//! over the whole log where no change was found.
 
+use super::mass_map::MassMap;
+use super::pooled_segments::{Pooled, pool_axes};
 use super::record::{Change, Segment};
+use crate::drag_law::MassEstimate;
 use crate::estimate::method_estimates::MethodEstimates;
 
 /// Segments and changes, oldest first.
@@ -18,6 +32,12 @@ pub struct History {
     changes: Vec<Change>,
     /// Every method on the last segment of the last flight that ended.
     ended_flight: Option<MethodEstimates>,
+    /// The first of `segments` in the span since take-off or the last change.
+    span_start: usize,
+    /// The first of `segments` since the last change (across flights).
+    changes_start: usize,
+    /// The flight ended: the next segment starts a span.
+    span_pending: bool,
 }
 
 impl History {
@@ -28,7 +48,16 @@ impl History {
 
     /// The current segment as solved now.
     pub fn set_current(&mut self, segment: Segment) {
+        if std::mem::take(&mut self.span_pending) && self.current.is_none() {
+            self.span_start = self.segments.len();
+        }
         self.current = Some(segment);
+    }
+
+    /// The flight is over (a disarm): the next segment starts a span; the
+    /// one that ended is still what [`History::pooled`] gives till then.
+    pub fn end_span(&mut self) {
+        self.span_pending = true;
     }
 
     /// The flight ended (a gap or a landing): the current segment closes,
@@ -50,6 +79,14 @@ impl History {
     pub fn split(&mut self, segment: Segment) {
         self.segments.push(segment);
         self.compare_with = None;
+        self.start_spans();
+    }
+
+    /// A change: the current segment (or the next) starts both spans.
+    fn start_spans(&mut self) {
+        self.span_start = self.segments.len();
+        self.changes_start = self.span_start;
+        self.span_pending = false;
     }
 
     /// The last flight's last segment and this flight's current one, while
@@ -66,6 +103,7 @@ impl History {
     /// A change decided.
     pub fn record(&mut self, change: Change) {
         self.changes.push(change);
+        self.start_spans();
     }
 
     /// Takes over what `old` flew (closed segments, changes, the flight to
@@ -76,6 +114,51 @@ impl History {
         self.changes = old.changes;
         self.compare_with = old.compare_with;
         self.ended_flight = old.ended_flight;
+        self.span_start = old.span_start;
+        self.changes_start = old.changes_start;
+        self.span_pending = old.span_pending;
+    }
+
+    /// Per axis, the ratio pooled over the span since take-off or the
+    /// last change ([`super::pooled_segments`]).
+    pub fn pooled(&self, axes: usize) -> Vec<Option<Pooled>> {
+        self.pool_from(self.span_start, axes)
+    }
+
+    /// The same over every segment since the last change, across flights.
+    pub fn pooled_since_change(&self, axes: usize) -> Vec<Option<Pooled>> {
+        self.pool_from(self.changes_start, axes)
+    }
+
+    fn pool_from(&self, first: usize, axes: usize) -> Vec<Option<Pooled>> {
+        let span = self.segments.get(first..).unwrap_or_default();
+        pool_axes(axes, span.iter().chain(&self.current).map(|s| &s.ratio[..]))
+    }
+
+    /// The mass of the span: `segment`, the current segment's own, where
+    /// the pool is that segment's ratios (one segment: exactly as before
+    /// pooling), else the pooled ratios through the drag laws.
+    pub fn span_mass(
+        &self,
+        masses: &MassMap,
+        segment: Option<MassEstimate>,
+    ) -> Option<MassEstimate> {
+        let axes = self.current.as_ref().map_or(0, |c| c.ratio.len());
+        let pooled = self.pooled(axes);
+        let own = self.current.as_ref().is_some_and(|c| {
+            pooled.iter().zip(&c.ratio).all(|(p, r)| {
+                p.map(|p| p.ratio) == r.filter(|r| crate::model::is_ratio_estimate(r.mean))
+            })
+        });
+        if own {
+            return segment;
+        }
+        masses.fused_gaussians(
+            &pooled
+                .iter()
+                .map(|p| p.map(|p| p.ratio))
+                .collect::<Vec<_>>(),
+        )
     }
 
     /// Every method on the flight that ended last, if any.

@@ -86,22 +86,28 @@ impl MassMap {
 
     /// The segment IV's mass, fused over axes.
     pub fn fused(&self, ratios: &[Option<RunRatio>]) -> Option<MassEstimate> {
-        let laws = self.laws.as_ref()?;
-        let masses: Vec<MassEstimate> = laws
-            .iter()
-            .zip(ratios)
-            .filter_map(|(law, r)| r.as_ref().and_then(|r| law.mass(r.a, r.var).ok()))
-            .collect();
-        fuse(&masses)
+        self.fuse_axes(ratios.iter().map(|r| r.as_ref().map(|r| (r.a, r.var))))
+    }
+
+    /// The mass of per-axis ratios with their variances (a span's pooled
+    /// ratios, [`super::pooled_segments`]), fused over axes: each through
+    /// its law exactly as one segment's ratio is.
+    pub fn fused_gaussians(&self, ratios: &[Option<Gaussian>]) -> Option<MassEstimate> {
+        self.fuse_axes(ratios.iter().map(|r| r.map(|r| (r.mean, r.var))))
     }
 
     /// The EKFs' mass, fused over axes.
     pub fn ekf(&self, ekfs: &[Ekf]) -> Option<MassEstimate> {
+        self.fuse_axes(ekfs.iter().map(|e| Some((e.a(), e.var_a()))))
+    }
+
+    /// Each axis's `(ratio, variance)` through its law, fused over axes.
+    fn fuse_axes(&self, ratios: impl Iterator<Item = Option<(f64, f64)>>) -> Option<MassEstimate> {
         let laws = self.laws.as_ref()?;
         let masses: Vec<MassEstimate> = laws
             .iter()
-            .zip(ekfs)
-            .filter_map(|(law, ekf)| law.mass(ekf.a(), ekf.var_a()).ok())
+            .zip(ratios)
+            .filter_map(|(law, r)| r.and_then(|(a, var)| law.mass(a, var).ok()))
             .collect();
         fuse(&masses)
     }

@@ -7,7 +7,10 @@
 //!   fusion over axes and a change's variance;
 //! - [`thrust_decider`]: the thrust channel's steps read as a payload or
 //!   a loss of thrust, and the mass after a payload;
-//! - [`history`]: the segments and changes flown so far;
+//! - [`history`]: the segments and changes flown so far, and the span
+//!   since take-off or the last change;
+//! - [`pooled_segments`]: a span's segments pooled into its ratio, with
+//!   their scatter allowed for;
 //! - [`record`]: the records they pass around (segments, changes, a
 //!   decision's output) and [`pipeline_config`]: the settings.
 //!
@@ -19,5 +22,6 @@ pub mod change_decider;
 pub mod history;
 pub mod mass_map;
 pub mod pipeline_config;
+pub mod pooled_segments;
 pub mod record;
 pub mod thrust_decider;

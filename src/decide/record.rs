@@ -102,6 +102,21 @@ pub struct Output {
     pub too_little_manoeuvring: bool,
 }
 
+impl Output {
+    /// The drag channel's output and the thrust channel's of one sample as
+    /// one: the thrust channel's change first, the alerts of both.
+    pub fn merged(drag: Option<Output>, thrust: Option<Output>) -> Option<Output> {
+        match (drag, thrust) {
+            (Some(mut d), Some(t)) => {
+                d.change = t.change.or(d.change);
+                d.alerts.splice(0..0, t.alerts);
+                Some(d)
+            }
+            (d, t) => d.or(t),
+        }
+    }
+}
+
 /// A segment IV ratio as published: its value with the square of its
 /// stated sd. The sd is the number published (time series, status file,
 /// summary); carrying its square, rather than the stated variance it came
