@@ -80,6 +80,12 @@ impl Driver {
         match input {
             Input::Sample(s) => self.sample(&s),
             Input::Control(Control::Disarmed { unix_s }) => self.disarmed(unix_s),
+            Input::Control(Control::Landed) => {
+                // the flight ended: the next take-off starts a pooled span
+                if let Some(p) = self.pipeline.as_mut() {
+                    p.end_flight();
+                }
+            }
             Input::Control(Control::CalibrationStart {
                 mass_kg,
                 until_disarmed,

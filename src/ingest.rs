@@ -78,6 +78,8 @@ pub enum Ingested {
         /// Who sent it.
         vehicle: VehicleId,
     },
+    /// The vehicle reported it landed (in flight before): a flight ended.
+    Landed,
     /// Anything else.
     Other,
 }
@@ -166,8 +168,12 @@ impl Ingest {
                 Ingested::Armed { armed: a, disarmed }
             }
             Event::Landed(l) => {
+                let flying = self.gate.in_flight();
                 self.gate.set_landed(l);
-                Ingested::Other
+                match flying && !self.gate.in_flight() {
+                    true => Ingested::Landed,
+                    false => Ingested::Other,
+                }
             }
             Event::Reference { roll, pitch } => {
                 self.gate.set_reference(roll, pitch);
@@ -343,6 +349,7 @@ impl<F: FnMut(Input)> Feed<'_, F> {
             Ingested::Heartbeat { disarmed: true, .. } | Ingested::Armed { disarmed: true, .. } => {
                 (self.on_input)(Input::Control(Control::Disarmed { unix_s }))
             }
+            Ingested::Landed => (self.on_input)(Input::Control(Control::Landed)),
             _ => {}
         }
     }

@@ -150,6 +150,9 @@ pub enum Control {
         /// Seconds since the Unix epoch.
         unix_s: u64,
     },
+    /// The vehicle reported it landed while armed: the flight ended (its
+    /// pooled span, `crate::decide::history`), the arming did not.
+    Landed,
     /// The coming flight is a calibration flight at `mass_kg`.
     CalibrationStart {
         /// The known mass, kg.

@@ -11,8 +11,11 @@
 //! flight agreeing within 3 combined sd (docs/real-flights.md).
 
 use massest::calibration::Calibration;
+use massest::config::ReferenceSource;
+use massest::drag_law::MassEstimate;
+use massest::estimate::fuse::fuse;
 use massest::logs::LogFormat;
-use massest::replay::{FileStatus, Summary};
+use massest::replay::{FileStatus, ReplayConfig, Summary};
 use massest::settings;
 mod support;
 use std::collections::BTreeMap;
@@ -217,25 +220,31 @@ fn every_real_flight_with_a_ratio_calibrates_on_the_axes_it_estimates() {
     assert!(calibrated >= 12, "{calibrated} flights calibrated");
 }
 
-/// The headline method's ratio and sd per axis in a summary.
+/// The ratio and sd per axis the summary's mass is made of: the span
+/// since take-off (or the last change) pooled over its segments.
 fn ratios(s: &Summary) -> BTreeMap<String, [f64; 2]> {
-    s.estimates
-        .get(s.method.as_str())
-        .map(|e| e.ratio.clone())
-        .unwrap_or_default()
+    s.pooled
+        .flight
+        .iter()
+        .map(|(axis, p)| (axis.clone(), [p.ratio, p.sd]))
+        .collect()
 }
 
-/// GIVEN each real flight with a ratio WHEN its airborne part (the first
-/// segment's start to the last one's end) is replayed in two halves
-/// (`--to` and `--from` its midpoint) THEN on every axis both halves
-/// estimate, they agree within 3 combined sd: the sd holds on real data.
-#[test]
-fn the_two_halves_of_every_estimated_real_flight_agree_within_3_sd() {
+/// The replay settings with `input.reference_source` set to `source`.
+fn with_reference(source: ReferenceSource) -> ReplayConfig {
+    let mut d = settings::defaults();
+    d.input.reference_source = source;
+    settings::replay(&d)
+}
+
+/// The z of every pair of halves both of which estimate an axis: each
+/// estimated flight's airborne part (the first segment's start to the last
+/// one's end) replayed in two halves (`--to` and `--from` its midpoint).
+fn halves_z(cfg: &ReplayConfig) -> Vec<(String, f64)> {
     use massest::replay::LogRange;
-    let cfg = settings::replay(&settings::defaults());
-    let mut pairs = 0;
+    let mut out = Vec::new();
     for name in expected()["logs"].as_object().unwrap().keys() {
-        let s = run(name, &cfg, None);
+        let s = run(name, cfg, None);
         let (Some(first), Some(last)) = (s.segments.first(), s.segments.last()) else {
             continue;
         };
@@ -250,16 +259,90 @@ fn the_two_halves_of_every_estimated_real_flight_agree_within_3_sd() {
         };
         let (a, b) = (half(0.0, Some(mid)), half(mid, None));
         for (axis, [ra, sa]) in &a {
-            let Some([rb, sb]) = b.get(axis) else {
-                continue;
-            };
-            let z = (ra - rb) / (sa * sa + sb * sb).sqrt();
-            assert!(
-                z.abs() <= 3.0,
-                "{name} {axis}: {ra:.3} +- {sa:.3} against {rb:.3} +- {sb:.3}: {z:+.2} sd"
-            );
-            pairs += 1;
+            if let Some([rb, sb]) = b.get(axis) {
+                let z = (ra - rb) / (sa * sa + sb * sb).sqrt();
+                let what = format!("{name} {axis}: {ra:.3} +- {sa:.3} against {rb:.3} +- {sb:.3}");
+                out.push((what, z));
+            }
         }
     }
-    assert!(pairs >= 10, "{pairs} pairs of halves compared");
+    out
+}
+
+/// GIVEN each real flight with a ratio WHEN its airborne part is replayed
+/// in two halves THEN on every axis both halves estimate, their pooled
+/// ratios agree within 3 combined sd, with the default reference and with
+/// `auto` (a flight-mode change splits the segment, the span pools them):
+/// the sd holds on real data. The rms of the z is printed (docs/real-flights.md).
+#[test]
+fn the_two_halves_of_every_estimated_real_flight_agree_within_3_sd() {
+    for source in [ReferenceSource::RcChannels, ReferenceSource::Auto] {
+        let z = halves_z(&with_reference(source));
+        let rms = (z.iter().map(|(_, z)| z * z).sum::<f64>() / z.len() as f64).sqrt();
+        println!("{source:?}: {} pairs, rms z {rms:.2}", z.len());
+        for (what, z) in &z {
+            println!("  {what}: {z:+.2} sd");
+            assert!(z.abs() <= 3.0, "{source:?} {what}: {z:+.2} sd");
+        }
+        assert!(
+            z.len() >= 10,
+            "{source:?}: {} pairs of halves compared",
+            z.len()
+        );
+    }
+}
+
+/// GIVEN a flight cut into segments by its flight modes (erle-pxf 103 under
+/// `auto`: ten segments, no change) WHEN replayed calibrated THEN the summary's
+/// mass is the drag law's mass of the pooled ratios, from more than one
+/// segment, and more precise than the last segment's alone.
+#[test]
+fn a_flight_split_by_its_modes_reports_the_mass_of_its_pooled_segments() {
+    let cal = simulated_calibration();
+    let s = run(
+        "erle-pxf_2014-11-10_103.BIN",
+        &with_reference(ReferenceSource::Auto),
+        Some(&cal),
+    );
+    assert!(
+        s.segments.len() > 2 && s.changes.is_empty(),
+        "{:?}",
+        s.segments
+    );
+    let laws = cal.laws();
+    let masses: Vec<MassEstimate> = ["roll", "pitch"]
+        .iter()
+        .zip(&laws)
+        .filter_map(|(axis, law)| {
+            let p = s.pooled.flight.get(*axis)?;
+            law.mass(p.ratio, p.sd * p.sd).ok()
+        })
+        .collect();
+    let want = fuse(&masses).expect("a pooled mass");
+    assert!(
+        s.pooled.flight.values().any(|p| p.segments > 1),
+        "{:?}",
+        s.pooled
+    );
+    let (m, sd) = (s.mass_kg.unwrap(), s.mass_sd_kg.unwrap());
+    assert!(
+        (m - want.mass).abs() < 1e-9 * want.mass,
+        "{m} against {}",
+        want.mass
+    );
+    assert!(
+        (sd - want.sd()).abs() < 1e-6 * want.sd(),
+        "{sd} against {}",
+        want.sd()
+    );
+    let last = s
+        .segments
+        .iter()
+        .rev()
+        .find_map(|g| g.mass_sd_kg.zip(g.mass_kg));
+    let (last_sd, last_m) = last.expect("a segment with a mass");
+    assert!(
+        sd / m < last_sd / last_m,
+        "pooled {sd} / {m} against the last segment's {last_sd} / {last_m}"
+    );
 }

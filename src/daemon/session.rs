@@ -248,6 +248,7 @@ impl Session {
                     self.vehicle.land_sent = false;
                 }
             }
+            Ingested::Landed => self.handover.control(Control::Landed),
             Ingested::Armed { .. } | Ingested::Other => {}
         }
         match msg {

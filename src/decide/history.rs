@@ -176,3 +176,63 @@ impl History {
         &self.changes
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::fuse::Gaussian;
+
+    fn segment(t: f64, a: f64) -> Segment {
+        Segment {
+            t_start_s: t,
+            t_end_s: t + 10.0,
+            mass: None,
+            ratio: vec![Some(Gaussian::new(a, 0.01))],
+        }
+    }
+
+    fn change(t_s: f64) -> Change {
+        Change {
+            t_s,
+            detected_t_s: t_s,
+            delta: None,
+            mass_after_kg: None,
+            rel_change: Gaussian::new(0.1, 0.01),
+            stat: 30.0,
+            channel: super::super::record::Channel::Drag,
+        }
+    }
+
+    fn pooled_n(h: &History) -> (usize, usize) {
+        let n = |p: Vec<Option<Pooled>>| p[0].map_or(0, |p| p.segments);
+        (n(h.pooled(1)), n(h.pooled_since_change(1)))
+    }
+
+    /// GIVEN a segment that ends without a change (a flight mode, a gap)
+    /// THEN the next pools with it; GIVEN a landing or a disarm THEN the
+    /// next flight's span starts afresh, the span since the change does
+    /// not; GIVEN a decided change THEN both start at the segment after it.
+    #[test]
+    fn spans_end_at_a_flight_end_and_at_a_change_not_at_a_split() {
+        let mut h = History::default();
+        h.set_current(segment(0.0, 0.3));
+        h.end_flight(|_| MethodEstimates::new());
+        h.set_current(segment(10.0, 0.32));
+        assert_eq!(pooled_n(&h), (2, 2));
+        let p = h.pooled(1)[0].unwrap();
+        assert!(
+            (p.ratio.mean - 0.31).abs() < 1e-12 && (p.ratio.sd() - 0.1 / 2f64.sqrt()).abs() < 1e-12
+        );
+        h.end_flight(|_| MethodEstimates::new());
+        h.end_span();
+        // between flights: the flight that ended is still the span
+        assert_eq!(pooled_n(&h), (2, 2));
+        h.set_current(segment(30.0, 0.31));
+        assert_eq!(pooled_n(&h), (1, 3));
+        h.split(segment(30.0, 0.31));
+        h.set_current(segment(40.0, 0.5));
+        h.record(change(40.0));
+        assert_eq!(pooled_n(&h), (1, 1));
+        assert_eq!(h.pooled(1)[0].unwrap().ratio.mean, 0.5);
+    }
+}
