@@ -5,11 +5,14 @@ flights of ../shared/data/real-flight-logs, with the massest binary:
     cargo build --release && python3 docs/real-flights.py
 
 Per log and axis: the modes (the data's README), the seconds used, the
-reference, the ratio (ivb) +- sd, its relative sd, the two halves of the
-airborne part (`replay --to` and `--from` its midpoint) and their
-difference in combined sd, or why the log gives nothing. Then, per vehicle
-that flew several flights, a calibration on one of them at an assumed mass
-and what the others give with it. Everything between the markers
+reference, the summary's ratio (ivb, its segments since take-off pooled:
+the summary's `pooled.flight`) +- sd, its relative sd, the two halves of
+the airborne part (`replay --to` and `--from` its midpoint) and their
+difference in combined sd, or why the log gives nothing; the rms of those
+differences. Then, per vehicle that flew several flights, a calibration
+on one of them at an assumed mass and what the others give with it; the
+reference by flight mode on the DataFlash logs; the default reference
+against `auto` on all sixteen. Everything between the markers
 `<!-- generated -->` and `<!-- end generated -->` is replaced; the rest of
 the file is left as written.
 """
@@ -56,6 +59,12 @@ def headline(s):
     return (s.get("estimates") or {}).get(s["method"], {})
 
 
+def pooled_ratio(s, span="flight"):
+    """The summary's pooled ratios per axis: [ratio, sd, segments, chi2, dof]."""
+    p = (s.get("pooled") or {}).get(span, {})
+    return {k: [v["ratio"], v["sd"], v["segments"], v["chi2"], v["dof"]] for k, v in p.items()}
+
+
 def modes(data):
     """The modes column of the data's README, per file."""
     out = {}
@@ -76,21 +85,22 @@ def fmt_ratio(r):
     return f"{r[0]:.3f} +- {r[1]:.3f}" if r else "-"
 
 
-def halves(massest, path, s, tmp):
+def halves(massest, path, s, tmp, env=None):
     """Ratios of the first and second half of the airborne part."""
     seg = s["segments"]
     mid = 0.5 * (seg[0]["t_start_s"] + seg[-1]["t_end_s"])
-    a = headline(replay(massest, path, tmp, ["--to", f"{mid:.3f}"])).get("ratio", {})
-    b = headline(replay(massest, path, tmp, ["--from", f"{mid:.3f}"])).get("ratio", {})
+    a = pooled_ratio(replay(massest, path, tmp, ["--to", f"{mid:.3f}"], env=env))
+    b = pooled_ratio(replay(massest, path, tmp, ["--from", f"{mid:.3f}"], env=env))
     return mid, a, b
 
 
 def flights_table(massest, data, tmp):
     rows = [
-        "| file | modes | axis | s used | reference | ratio a (ivb, 1/s) +- sd | rel. sd | first half | second half | halves differ by | why nothing / note |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| file | modes | axis | s used | reference | ratio a (ivb pooled, 1/s) +- sd | rel. sd | segments pooled (chi2) | first half | second half | halves differ by | why nothing / note |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     mode = modes(data)
+    zs = []
     summaries = {}
     for name in sorted(os.listdir(data)):
         if name == "README.md":
@@ -99,34 +109,45 @@ def flights_table(massest, data, tmp):
         s = replay(massest, path, tmp)
         summaries[name] = s
         e = headline(s)
-        ratio = e.get("ratio", {})
+        ratio = pooled_ratio(s)
         used = s["samples"]["used"]
         secs = f"{used / s['imu_rate_hz']:.0f}" if s.get("imu_rate_hz") and used else "0"
         if not ratio:
             why = f"`{s['status']}`: {s['note']}"
             for axis, r in sorted(e.get("no_ratio", {}).items()):
                 why += f"; {axis}: {r}"
-            rows.append(f"| `{name}` | {mode.get(name, '?')} | - | {secs} | {reference(s)} | - | - | - | - | - | {why} |")
+            rows.append(f"| `{name}` | {mode.get(name, '?')} | - | {secs} | {reference(s)} | - | - | - | - | - | - | {why} |")
             continue
         mid, a, b = halves(massest, path, s, tmp)
         for axis in AXES:
             r = ratio.get(axis)
             note = e.get("no_ratio", {}).get(axis, "")
             if r is None:
-                rows.append(f"| `{name}` | {mode.get(name, '?')} | {axis} | {secs} | {reference(s)} | - | - | {fmt_ratio(a.get(axis))} | {fmt_ratio(b.get(axis))} | - | {note} |")
+                rows.append(f"| `{name}` | {mode.get(name, '?')} | {axis} | {secs} | {reference(s)} | - | - | - | {fmt_ratio(a.get(axis))} | {fmt_ratio(b.get(axis))} | - | {note} |")
                 continue
             diff = "-"
             if axis in a and axis in b:
                 z = (a[axis][0] - b[axis][0]) / (a[axis][1] ** 2 + b[axis][1] ** 2) ** 0.5
                 diff = f"{z:+.2f} sd"
+                zs.append(z)
             rows.append(
-                f"| `{name}` | {mode.get(name, '?')} | {axis} | {secs} | {reference(s)} | {fmt_ratio(r)} | {100 * r[1] / r[0]:.0f} % | {fmt_ratio(a.get(axis))} | {fmt_ratio(b.get(axis))} | {diff} | split at {mid:.1f} s |"
+                f"| `{name}` | {mode.get(name, '?')} | {axis} | {secs} | {reference(s)} | {fmt_ratio(r)} | {100 * r[1] / r[0]:.0f} % | {r[2]} ({r[3]:.1f} on {r[4]}) | {fmt_ratio(a.get(axis))} | {fmt_ratio(b.get(axis))} | {diff} | split at {mid:.1f} s |"
             )
+    rows += ["", rms_line(zs)]
     return rows, summaries
 
 
+def rms_line(zs):
+    """The calibration of the sd on the halves: the rms of their z."""
+    if not zs:
+        return "No pair of halves both estimate an axis."
+    rms = (sum(z * z for z in zs) / len(zs)) ** 0.5
+    worst = max(zs, key=abs)
+    return f"Halves, {len(zs)} pairs: rms z {rms:.2f} (1 if the sds are right), largest {worst:+.2f} sd, beyond 2 sd {sum(abs(z) > 2 for z in zs)}."
+
+
 def best_rel_sd(s):
-    r = headline(s).get("ratio", {})
+    r = pooled_ratio(s)
     return min((v[1] / v[0] for v in r.values()), default=float("inf"))
 
 
@@ -190,13 +211,15 @@ def best(ratios):
         return "-"
     rel, axis, v = min(r)
     extra = f", {v[2]} segments, chi2 {v[3]:.1f}" if len(v) > 2 and v[2] > 1 else ""
+    if len(v) > 4 and v[2] > 1:
+        extra += f" on {v[4]}"
     return f"{axis} {v[0]:.3f} +- {v[1]:.3f} ({100 * rel:.0f} %{extra})"
 
 
 def sources_table(massest, data, tmp):
     rows = [
-        "| file | reference | segments | last segment: best axis (the summary's) | pooled over the segments: best axis |",
-        "| --- | --- | --- | --- | --- |",
+        "| file | reference | segments | last segment: best axis | the summary (segments since take-off pooled): best axis | since the last change, across flights: best axis | each segment replayed alone, pooled: best axis |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name in sorted(os.listdir(data)):
         if not name.upper().endswith(".BIN"):
@@ -207,8 +230,31 @@ def sources_table(massest, data, tmp):
             s = replay(massest, path, tmp, env=env)
             last = headline(s).get("ratio", {})
             rows.append(
-                f"| `{name}` | `{src}` | {len(s['segments'])} | {best(last)} | {best(pooled(massest, path, s, tmp, env))} |"
+                f"| `{name}` | `{src}` | {len(s['segments'])} | {best(last)} | {best(pooled_ratio(s))} | {best(pooled_ratio(s, 'since_change'))} | {best(pooled(massest, path, s, tmp, env))} |"
             )
+    return rows
+
+
+def default_against_auto(massest, data, tmp):
+    """The summary's best axis on every log with the default reference and
+    with `auto`, and the halves of each under `auto`."""
+    rows = [
+        "| file | default: the summary's best axis | `auto`: the summary's best axis | `auto`: since the last change, across flights |",
+        "| --- | --- | --- | --- |",
+    ]
+    env = {"MASSEST__INPUT__REFERENCE_SOURCE": "auto"}
+    zs = []
+    for name in sorted(os.listdir(data)):
+        if name == "README.md":
+            continue
+        path = os.path.join(data, name)
+        d = replay(massest, path, tmp)
+        s = replay(massest, path, tmp, env=env)
+        rows.append(f"| `{name}` | {best(pooled_ratio(d))} | {best(pooled_ratio(s))} | {best(pooled_ratio(s, 'since_change'))} |")
+        if pooled_ratio(s) and s["segments"]:
+            _, a, b = halves(massest, path, s, tmp, env)
+            zs += [(a[k][0] - b[k][0]) / (a[k][1] ** 2 + b[k][1] ** 2) ** 0.5 for k in a if k in b]
+    rows += ["", "Under `auto`: " + rms_line(zs)]
     return rows
 
 
@@ -222,6 +268,7 @@ def main():
         flights, summaries = flights_table(a.massest, a.data, tmp)
         cals = calibration_table(a.massest, a.data, summaries, tmp)
         sources = sources_table(a.massest, a.data, tmp)
+        against = default_against_auto(a.massest, a.data, tmp)
     text = "\n".join(
         [
             "<!-- generated -->",
@@ -237,6 +284,10 @@ def main():
             "### The reference by flight mode (DataFlash logs)",
             "",
             *sources,
+            "",
+            "### The default reference against `auto`, all sixteen",
+            "",
+            *against,
             "",
             "<!-- end generated -->",
         ]
