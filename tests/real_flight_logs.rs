@@ -346,3 +346,30 @@ fn a_flight_split_by_its_modes_reports_the_mass_of_its_pooled_segments() {
         "pooled {sd} / {m} against the last segment's {last_sd} / {last_m}"
     );
 }
+
+/// GIVEN peterbarker_1 (8 flights in one log, each ended by a landing the
+/// log reports, EV 18, without a disarm) WHEN replayed under `auto` THEN
+/// the summary's span is the last flight's alone (since take-off), while
+/// `since_change` pools the segments of every flight.
+#[test]
+fn a_landing_ends_the_pooled_span_and_since_change_spans_the_flights() {
+    let s = run(
+        "peterbarker_1.BIN",
+        &with_reference(ReferenceSource::Auto),
+        None,
+    );
+    let n = |m: &BTreeMap<String, massest::replay::PooledAxis>| {
+        m.values().map(|p| p.segments).max().unwrap_or(0)
+    };
+    let (flight, log) = (n(&s.pooled.flight), n(&s.pooled.since_change));
+    assert!(
+        flight >= 1 && log > flight + 4,
+        "flight {flight}, since change {log}: {:?}",
+        s.pooled
+    );
+    // the last flight is one segment: its pool is that segment's ratio
+    let ivb = &s.estimates["ivb"].ratio;
+    for (axis, p) in &s.pooled.flight {
+        assert_eq!([p.ratio, p.sd], ivb[axis], "{axis}");
+    }
+}
