@@ -6,9 +6,15 @@
 //!
 //! | autopilot | sticks | navigation targets |
 //! | --- | --- | --- |
-//! | ArduCopter (DataFlash MODE, HEARTBEAT custom_mode) | STABILIZE 0, ACRO 1, ALT_HOLD 2, DRIFT 11, SPORT 13, FLIP 14, AUTOTUNE 15, SYSTEMID 25, TURTLE 28 | AUTO 3, GUIDED 4, LOITER 5, RTL 6, CIRCLE 7, LAND 9, POSHOLD 16, BRAKE 17, THROW 18, AVOID_ADSB 19, SMART_RTL 21, FLOWHOLD 22, FOLLOW 23, ZIGZAG 24, AUTO_RTL 27 |
+//! | ArduCopter (DataFlash MODE, HEARTBEAT custom_mode) | STABILIZE 0, ACRO 1, ALT_HOLD 2, DRIFT 11, SPORT 13, FLIP 14, AUTOTUNE 15, POSHOLD 16, SYSTEMID 25, TURTLE 28 | AUTO 3, GUIDED 4, LOITER 5, RTL 6, CIRCLE 7, LAND 9, BRAKE 17, THROW 18, AVOID_ADSB 19, SMART_RTL 21, FLOWHOLD 22, FOLLOW 23, ZIGZAG 24, AUTO_RTL 27 |
 //! | PX4 (ULog vehicle_status.nav_state) | MANUAL 0, ALTCTL 1, ACRO 10, STAB 15 | POSCTL 2, AUTO_MISSION 3, AUTO_LOITER 4, AUTO_RTL 5, DESCEND 12, OFFBOARD 14, AUTO_TAKEOFF 17, AUTO_LAND 18, FOLLOW_TARGET 19, PRECLAND 20, ORBIT 21, VTOL_TAKEOFF 22 |
 //! | PX4 (HEARTBEAT custom_mode main mode, bits 16-23) | MANUAL 1, ALTCTL 2, ACRO 5, STABILIZED 7, RATTITUDE 8 | POSCTL 3, AUTO 4, OFFBOARD 6 |
+//!
+//! ArduCopter's POSHOLD is a stick mode: while the pilot moves a stick it
+//! flies the stick as a lean angle, as ALT_HOLD does, and holds position
+//! only with the sticks centred, when there is nothing to estimate from
+//! (on the Quiver's POSHOLD flights the navigation targets lost the pitch
+//! estimate the sticks give: 27 % became 232 %, docs/real-flights.md).
 //!
 //! Any other mode (GUIDED_NOGPS, where a companion sends attitudes;
 //! termination; a number this table does not know) has neither: no
@@ -56,8 +62,8 @@ impl ModeSelect {
 /// An ArduCopter mode number.
 pub fn arducopter(mode: i64) -> ModeReference {
     match mode {
-        0 | 1 | 2 | 11 | 13 | 14 | 15 | 25 | 28 => ModeReference::Sticks,
-        3..=7 | 9 | 16..=19 | 21..=24 | 27 => ModeReference::Navigation,
+        0 | 1 | 2 | 11 | 13..=16 | 25 | 28 => ModeReference::Sticks,
+        3..=7 | 9 | 17..=19 | 21..=24 | 27 => ModeReference::Navigation,
         _ => ModeReference::Neither,
     }
 }
@@ -86,12 +92,12 @@ mod tests {
 
     #[test]
     fn the_modes_of_the_real_flights_read_as_their_pilots_flew_them() {
-        // STABILIZE, ALT_HOLD, SPORT, ACRO: sticks; LOITER, POSHOLD, AUTO,
+        // STABILIZE, ALT_HOLD, SPORT, ACRO, POSHOLD: sticks; LOITER, AUTO,
         // GUIDED, RTL, LAND: the position controller
-        for m in [0, 2, 13, 1] {
+        for m in [0, 2, 13, 1, 16] {
             assert_eq!(arducopter(m), ModeReference::Sticks, "{m}");
         }
-        for m in [5, 16, 3, 4, 6, 9] {
+        for m in [5, 3, 4, 6, 9] {
             assert_eq!(arducopter(m), ModeReference::Navigation, "{m}");
         }
         assert_eq!(arducopter(20), ModeReference::Neither);

@@ -445,9 +445,9 @@ mod tests {
         };
         assert!(roll.abs() < 1e-9 && (pitch + (1.0 / crate::units::G0).atan()).abs() < 1e-6);
         assert_eq!(
-            d.decode(&mode, &[16, 0, 0], None),
+            d.decode(&mode, &[3, 0, 0], None),
             None,
-            "LOITER to POSHOLD: no split"
+            "LOITER to AUTO: no split"
         );
         assert_eq!(d.counters, DecodeCounters::default());
     }
