@@ -77,8 +77,15 @@ impl Driver {
 
     /// Feeds one input; returns what it produced (in order).
     pub fn feed(&mut self, input: Input) -> std::vec::Drain<'_, Event> {
-        match input {
-            Input::Sample(s) => self.sample(&s),
+        self.feed_ref(&input)
+    }
+
+    /// [`Self::feed`] of an input the caller keeps: the sample is read
+    /// where it lies (a copy of it per sample, passed by value, was 1 % of
+    /// a replay).
+    pub fn feed_ref(&mut self, input: &Input) -> std::vec::Drain<'_, Event> {
+        match *input {
+            Input::Sample(ref s) => self.sample(s),
             Input::Control(Control::Disarmed { unix_s }) => self.disarmed(unix_s),
             Input::Control(Control::CalibrationStart {
                 mass_kg,
@@ -175,19 +182,28 @@ impl Driver {
                 }
             }
         }
-        // the flight's axes the pipeline runs on, in its order
-        let mut axes = s.axes;
-        for (slot, &i) in axes.iter_mut().zip(&self.axes) {
-            *slot = s.axes[i];
-        }
-        let mapped = FlightSample { axes, ..*s };
+        // the flight's axes the pipeline runs on, in its order (the sample
+        // as it is when they are the flight's first ones: a copy of it a
+        // sample was 1 % of a replay)
+        let in_order = self.axes.iter().enumerate().all(|(k, &i)| k == i);
+        let mapped;
+        let s = if in_order {
+            s
+        } else {
+            let mut axes = s.axes;
+            for (slot, &i) in axes.iter_mut().zip(&self.axes) {
+                *slot = s.axes[i];
+            }
+            mapped = FlightSample { axes, ..*s };
+            &mapped
+        };
         let Some(p) = self.pipeline.as_mut() else {
             return;
         };
         if s.new_segment && !off {
             p.break_segment();
         }
-        if let Some(out) = p.push_sample(&mapped) {
+        if let Some(out) = p.push_sample(s) {
             self.events.push(Event::Output(Box::new(out)));
         }
     }

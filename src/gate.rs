@@ -314,19 +314,29 @@ impl Gate {
         }
     }
 
+    fn insert_sorted(&mut self, dt: f64) {
+        let at = self.sorted.partition_point(|v| v.total_cmp(&dt).is_lt());
+        self.sorted.insert(at, dt);
+    }
+
     fn record_interval(&mut self, dt: f64) {
         let known = self.period;
         if self.intervals.len() < self.cfg.rate_window {
             self.intervals.push(dt);
+            self.insert_sorted(dt);
         } else {
             let old = std::mem::replace(&mut self.intervals[self.next_interval], dt);
-            if let Ok(i) = self.sorted.binary_search_by(|v| v.total_cmp(&old)) {
-                self.sorted.remove(i);
+            // the same interval out as in (every sample of a uniform
+            // clock): the sorted window is unchanged, so it is not shifted
+            // out and back (two moves of the window a sample)
+            if old.to_bits() != dt.to_bits() {
+                if let Ok(i) = self.sorted.binary_search_by(|v| v.total_cmp(&old)) {
+                    self.sorted.remove(i);
+                }
+                self.insert_sorted(dt);
             }
             self.next_interval = (self.next_interval + 1) % self.cfg.rate_window;
         }
-        let at = self.sorted.partition_point(|v| v.total_cmp(&dt).is_lt());
-        self.sorted.insert(at, dt);
         // the median moves only when an interval off it enters the window
         if known.is_none_or(|p| (dt - p).abs() > 1e-9 * p)
             || self.intervals.len() < self.cfg.rate_window
@@ -370,6 +380,29 @@ mod tests {
             accel: [0.1, 0.2, -9.81],
             saturated: false,
         }
+    }
+
+    /// GIVEN a clock that is uniform for stretches, with jitter and a
+    /// changed interval between them WHEN samples pass THEN the sorted
+    /// window is always the window sorted (an interval replaced by its
+    /// equal leaves it as it is).
+    #[test]
+    fn the_sorted_window_is_the_window_sorted() {
+        let mut g = Gate::new(crate::settings::reader(&crate::settings::defaults()).gate);
+        let mut t = 0;
+        for k in 0..400u64 {
+            t += match k {
+                0..=99 => 5000,
+                100..=199 => 5000 + (k % 3) * 1000,
+                200..=299 => 10_000,
+                _ => 5000,
+            };
+            g.push(&imu(t, 0.01));
+            let mut want = g.intervals.clone();
+            want.sort_by(f64::total_cmp);
+            assert_eq!(g.sorted, want, "sample {k}");
+        }
+        assert_eq!(g.period_s(), Some(0.005));
     }
 
     #[test]

@@ -337,6 +337,9 @@ impl<F: FnMut(Input)> Feed<'_, F> {
     /// Passes on what `ingested` means to the driver at log time `unix_s`.
     fn pass(&mut self, ingested: Ingested, unix_s: u64) {
         match ingested {
+            // no hole before it (nearly every sample): the sample itself,
+            // not through the fill's iterator (a copy of it more)
+            Ingested::Sample(s) if s.fill.is_none() => (self.on_input)(Input::Sample(s)),
             Ingested::Sample(s) => s
                 .with_fill()
                 .for_each(|s| (self.on_input)(Input::Sample(s))),

@@ -155,14 +155,19 @@ impl Pipeline {
     pub fn push_sample(&mut self, s: &FlightSample) -> Option<Output> {
         let thrust = self.push_thrust(s);
         let axes = self.ekfs.len().min(s.axes.len());
-        let drag = self.push(s.sensor_s, &s.axes[..axes]);
-        match (drag, thrust) {
-            (Some(mut d), Some(t)) => {
+        // without a thrust output the drag channel's is returned as is:
+        // the pair of options matched on every sample was copied whole
+        // (two 264-byte moves a sample, most of them of None)
+        let Some(t) = thrust else {
+            return self.push(s.sensor_s, &s.axes[..axes]);
+        };
+        match self.push(s.sensor_s, &s.axes[..axes]) {
+            Some(mut d) => {
                 d.change = t.change.or(d.change);
                 d.alerts.splice(0..0, t.alerts);
                 Some(d)
             }
-            (d, t) => d.or(t),
+            None => Some(t),
         }
     }
 

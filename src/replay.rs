@@ -340,7 +340,7 @@ pub fn replay<R: Read>(
             to_log = s.t_s - s.sensor_s;
             log_t = s.t_s;
         }
-        for ev in driver.feed(input) {
+        for ev in driver.feed_ref(&input) {
             if let Event::Output(out) = ev {
                 on_row(&Row::of(&out, &axes, log_t, to_log));
                 alerts.extend(out.alerts.iter().map(|a| AlertSummary::of(a, log_t)));

@@ -49,6 +49,23 @@ pub struct Record {
     pub signed: bool,
 }
 
+impl Record {
+    /// A record of nothing, to be overwritten (the reader's slot).
+    fn empty() -> Self {
+        Self {
+            t_us: 0,
+            version: MavlinkVersion::V2,
+            system_id: 0,
+            component_id: 0,
+            seq: 0,
+            message_id: 0,
+            name: "",
+            message: None,
+            signed: false,
+        }
+    }
+}
+
 /// What the reader saw (the counters every log reader keeps).
 pub use crate::logs::RecordStats as TlogStats;
 
@@ -146,20 +163,20 @@ impl<R: Read> TlogReader<R> {
             let t_us = u64::from_be_bytes(d[..8].try_into().expect("8 bytes"));
             let expected = !self.sync.in_corrupt;
             let step = match parse(&d[8..], &mut self.cat) {
-                // the record is built in place in the reader: a boxed copy
-                // per frame was 5 % of a replay
+                // the record is built in place in the reader, field by
+                // field (a boxed copy per frame was 5 % of a replay; a
+                // whole record moved into place, its message moved into
+                // the record, two 300-byte copies a frame more)
                 Parse::Frame(f) if expected || self.plausible(t_us) => {
-                    let rec = self.rec.insert(Record {
-                        t_us,
-                        version: f.version,
-                        system_id: f.system_id,
-                        component_id: f.component_id,
-                        seq: f.seq,
-                        message_id: f.message_id,
-                        name: "",
-                        signed: f.signed,
-                        message: f.decode(),
-                    });
+                    let rec = self.rec.get_or_insert_with(Record::empty);
+                    rec.t_us = t_us;
+                    rec.version = f.version;
+                    rec.system_id = f.system_id;
+                    rec.component_id = f.component_id;
+                    rec.seq = f.seq;
+                    rec.message_id = f.message_id;
+                    rec.signed = f.signed;
+                    f.decode_into(&mut rec.message);
                     let len = f.len;
                     rec.name = self
                         .cat

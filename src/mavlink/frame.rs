@@ -217,6 +217,17 @@ impl RawFrame<'_> {
     pub fn decode(&self) -> Option<MavMessage> {
         MavMessage::parse(self.version, self.message_id, self.payload).ok()
     }
+
+    /// [`Self::decode`] into `slot` (None when the payload does not
+    /// decode): the message is written where the caller keeps it, not
+    /// moved there through a result and an option.
+    #[inline]
+    pub fn decode_into(&self, slot: &mut Option<MavMessage>) {
+        match MavMessage::parse(self.version, self.message_id, self.payload) {
+            Ok(m) => *slot = Some(m),
+            Err(_) => *slot = None,
+        }
+    }
 }
 
 #[cfg(test)]
