@@ -178,10 +178,8 @@ impl<R: Read> TlogReader<R> {
                     rec.signed = f.signed;
                     f.decode_into(&mut rec.message);
                     let len = f.len;
-                    rec.name = self
-                        .cat
-                        .lookup(rec.message_id)
-                        .map_or("UNKNOWN", |(_, n)| n);
+                    // the name the frame check looked up with the CRC_EXTRA
+                    rec.name = f.name;
                     self.win.consume(8 + len);
                     self.sync.in_corrupt = false;
                     self.last_t_us = Some(t_us);

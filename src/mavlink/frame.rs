@@ -31,6 +31,8 @@ pub struct RawFrame<'a> {
     pub component_id: u8,
     /// Message id.
     pub message_id: u32,
+    /// Its name in the dialect (the catalogue's answer the check used).
+    pub name: &'static str,
     /// Payload as sent (v2 trims trailing zeros).
     pub payload: &'a [u8],
     /// Carries a v2 signature.
@@ -118,8 +120,32 @@ pub fn crc(data: &[u8], extra: u8) -> u16 {
             ^ CRC_TABLES[1][c[6] as usize]
             ^ CRC_TABLES[0][c[7] as usize];
     }
-    for b in chunks.remainder().iter().chain(std::iter::once(&extra)) {
-        crc = (crc >> 8) ^ CRC_TABLES[0][(crc as u8 ^ b) as usize];
+    // the last bytes and CRC_EXTRA (one to eight) four, two and one at a
+    // step, the same slicing: byte by byte they were a third of the
+    // frame check, each lookup waiting for the previous one
+    let rem = chunks.remainder();
+    let mut tail = [0u8; 8];
+    tail[..rem.len()].copy_from_slice(rem);
+    tail[rem.len()] = extra;
+    let mut t = &tail[..rem.len() + 1];
+    if let [c0, c1, c2, c3, rest @ ..] = t {
+        crc = CRC_TABLES[3][(c0 ^ crc as u8) as usize]
+            ^ CRC_TABLES[2][(c1 ^ (crc >> 8) as u8) as usize]
+            ^ CRC_TABLES[1][*c2 as usize]
+            ^ CRC_TABLES[0][*c3 as usize];
+        t = rest;
+    }
+    if let [c0, c1, rest @ ..] = t {
+        crc = CRC_TABLES[1][(c0 ^ crc as u8) as usize]
+            ^ CRC_TABLES[0][(c1 ^ (crc >> 8) as u8) as usize];
+        t = rest;
+    }
+    if let [c0, rest @ ..] = t {
+        crc = (crc >> 8) ^ CRC_TABLES[0][(crc as u8 ^ c0) as usize];
+        t = rest;
+    }
+    if let [c0] = t {
+        crc = (crc >> 8) ^ CRC_TABLES[0][(crc as u8 ^ c0) as usize];
     }
     crc
 }
@@ -191,7 +217,7 @@ pub fn parse<'a>(buf: &'a [u8], cat: &mut Catalogue) -> Parse<'a> {
     if buf.len() < len {
         return Parse::NeedMore;
     }
-    let Some((extra, _)) = cat.lookup(msgid) else {
+    let Some((extra, name)) = cat.lookup(msgid) else {
         return Parse::Invalid(Invalid::UnknownId, len);
     };
     let crc = u16::from_le_bytes([buf[header + plen], buf[header + plen + 1]]);
@@ -205,6 +231,7 @@ pub fn parse<'a>(buf: &'a [u8], cat: &mut Catalogue) -> Parse<'a> {
         system_id: sys,
         component_id: comp,
         message_id: msgid,
+        name,
         payload: &buf[header..header + plen],
         signed,
         bytes: &buf[..len],
