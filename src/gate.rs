@@ -217,7 +217,11 @@ impl Gate {
         Some(self.sorted[self.sorted.len() / 2])
     }
 
-    /// Gates one sample.
+    /// Gates one sample. Inlined into its caller, so that the gated
+    /// sample's fields stay in registers (returned through memory, each
+    /// was stored and read straight back: a stall per field on every
+    /// sample).
+    #[inline]
     pub fn push(&mut self, s: &ImuSample) -> Gated {
         if !s.gyro.iter().chain(&s.accel).all(|v| v.is_finite()) {
             self.rejects.nan += 1;
