@@ -6,16 +6,14 @@
 //! the segment estimator's open block ([`crate::estimate::segments`]).
 //! Every closed block (`solve_every_s`):
 //!
-//! 1. the IV over the current segment (capped at `max_segment_s`) gives the
-//!    ratio per axis, pooled with the span's other segments (since take-off
-//!    or the last change, [`crate::decide::pooled_segments`]); the drag law
-//!    of each axis makes it a mass, fused over axes ([`crate::decide::mass_map`]);
+//! 1. the IV over the segment (capped at `max_segment_s`) gives the ratio per
+//!    axis, pooled over the span ([`crate::decide::pooled_segments`]), a mass
+//!    by each axis's drag law, fused over axes ([`crate::decide::mass_map`]);
 //! 2. the change scan looks for a change in the last `window_s`; one whose
 //!    `T = r^2 w` exceeds the threshold, that the parts solved alone confirm,
 //!    of at least `payload_step_kg`, splits the segment and is reported
 //!    ([`crate::decide::change_decider`]);
-//! 3. a new flight's first segment is compared with the last flight's (a
-//!    payload picked up on the ground); 4. LAND NOW is decided on the mass.
+//! 3. a new flight's first segment is compared with the last flight's; 4. LAND NOW.
 //!
 //! Where the samples carry the vertical channel, the thrust channel runs beside
 //! it on every sample ([`crate::decide::thrust_decider`]): a step it decides is
@@ -153,9 +151,11 @@ impl Pipeline {
     /// One flight sample through both channels (the thrust channel where
     /// there is one): an output when either decided something.
     pub fn push_sample(&mut self, s: &FlightSample) -> Option<Output> {
-        let thrust = self.push_thrust(s);
         let axes = self.ekfs.len().min(s.axes.len());
-        Output::merged(self.push(s.sensor_s, &s.axes[..axes]), thrust)
+        match self.push_thrust(s) {
+            None => self.push(s.sensor_s, &s.axes[..axes]),
+            t => Output::merged(self.push(s.sensor_s, &s.axes[..axes]), t),
+        }
     }
 
     /// The thrust channel on one sample ([`ThrustDecider::decide`]).
