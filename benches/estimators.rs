@@ -134,6 +134,7 @@ fn vertical_flight() -> Vec<FlightSample> {
                     source: ThrustSource::Motors,
                     voltage_v: Some(16.0 - 0.001 * t as f32),
                     current_a: Some(5.0),
+                    climb_m_s: Some(0.0),
                 }),
             }
         })

@@ -9,11 +9,14 @@
 
 #[path = "common/real_logs.rs"]
 mod real_logs;
-use massest::estimate::thrust::{ThrustConfig, ThrustOutput, ThrustTracker};
+#[path = "common/thrust_cfg.rs"]
+mod thrust_cfg;
+use massest::estimate::thrust::{ThrustOutput, ThrustTracker};
 use massest::ingest::read_log;
 use massest::sample::{FlightSample, Input};
 use massest::settings;
 use std::path::PathBuf;
+use thrust_cfg::config;
 
 struct Row {
     seg: usize,
@@ -53,28 +56,6 @@ fn main() -> anyhow::Result<()> {
         print_rows(&rows, &samples, context, all);
     }
     Ok(())
-}
-
-/// The default settings with the fields of the JSON object in the
-/// environment variable THRUST_CFG over them (a sweep without a rebuild).
-fn config() -> anyhow::Result<ThrustConfig> {
-    let mut v = serde_json::to_value(ThrustConfig::default())?;
-    if let Ok(over) = std::env::var("THRUST_CFG") {
-        let over: serde_json::Value = serde_json::from_str(&over)?;
-        merge(&mut v, over);
-    }
-    Ok(serde_json::from_value(v)?)
-}
-
-fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
-    match (base, over) {
-        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
-            for (k, v) in o {
-                merge(b.entry(k).or_insert(serde_json::Value::Null), v);
-            }
-        }
-        (b, o) => *b = o,
-    }
 }
 
 fn trace(samples: &[FlightSample]) -> anyhow::Result<Vec<Row>> {

@@ -189,6 +189,10 @@ impl Ingest {
                 self.vertical.battery(t_s, b);
                 Ingested::Other
             }
+            Event::Climb(c) => {
+                self.vertical.climb(t_s, c);
+                Ingested::Other
+            }
             Event::Param(p, v) => {
                 self.vertical.param(p, v);
                 Ingested::Other

@@ -89,6 +89,12 @@ pub struct VerticalSample {
     pub voltage_v: Option<f32>,
     /// Battery current, A, where it is streamed.
     pub current_a: Option<f32>,
+    /// The autopilot's climb rate, up positive, m/s, where it is streamed
+    /// (DataFlash CTUN `CRt`, ULog vehicle_local_position `-vz`, MAVLink
+    /// LOCAL_POSITION_NED `-vz` or VFR_HUD `climb`), held like the
+    /// voltage: the latest, none once stale. The thrust channel's inflow
+    /// regressor.
+    pub climb_m_s: Option<f32>,
 }
 
 impl VerticalSample {
@@ -189,6 +195,9 @@ pub struct VerticalSeries {
     pub voltage_v: Vec<f32>,
     /// Battery current, A.
     pub current_a: Vec<f32>,
+    /// The autopilot's climb rate estimate, up positive, m/s (empty: not
+    /// logged).
+    pub climb_m_s: Vec<f32>,
 }
 
 impl VerticalSeries {
@@ -201,6 +210,7 @@ impl VerticalSeries {
             source: ThrustSource::Motors,
             voltage_v: self.voltage_v.get(k).copied(),
             current_a: self.current_a.get(k).copied(),
+            climb_m_s: self.climb_m_s.get(k).copied(),
         }
     }
 

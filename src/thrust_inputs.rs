@@ -11,6 +11,11 @@
 //! | demand | ATTITUDE_TARGET `thrust`, VFR_HUD `throttle` % | CTUN `ThO` (`ThrOut` 0..1000 in 3.2/3.3) | actuator_controls_0 `control[3]`, vehicle_thrust_setpoint `-xyz[2]` |
 //! | battery | SYS_STATUS (mV, cA), BATTERY_STATUS (cells mV, cA) | BAT `Volt`, `Curr` (instance 0), CURR (V and A, centi-units in 3.2/3.3) | battery_status `voltage_v` (`voltage_filtered_v`), `current_a` |
 //! | parameters | PARAM_VALUE | PARM | the header's parameters |
+//! | climb rate | LOCAL_POSITION_NED `-vz`, VFR_HUD `climb` (m/s) | CTUN `CRt` (cm/s as an integer column, m/s as a float) | vehicle_local_position `-vz` where `v_z_valid` |
+//!
+//! A climb rate logged in the same record as the demand (CTUN, VFR_HUD)
+//! travels with it ([`Demand::climb`]); one in its own message is a
+//! [`Climb`].
 
 /// Most output channels a motor-output record carries.
 pub const MAX_CHANNELS: usize = 16;
@@ -85,6 +90,32 @@ pub struct Demand {
     pub value: f64,
     /// Its message.
     pub source: DemandSource,
+    /// The climb rate the same record carries (CTUN `CRt`, VFR_HUD `climb`).
+    pub climb: Option<Climb>,
+}
+
+/// Where a climb rate comes from (the first one seen is used).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClimbSource {
+    /// DataFlash CTUN `CRt`.
+    Ctun,
+    /// MAVLink VFR_HUD `climb`.
+    VfrHud,
+    /// MAVLink LOCAL_POSITION_NED `-vz`.
+    LocalPositionNed,
+    /// ULog vehicle_local_position `-vz`.
+    VehicleLocalPosition,
+}
+
+/// The autopilot's climb rate estimate (its navigation filter's or the
+/// barometer's): the thrust channel's inflow regressor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Climb {
+    /// Climb rate, up positive, m/s.
+    pub m_s: f64,
+    /// Its message.
+    pub source: ClimbSource,
 }
 
 /// Where a battery reading comes from.

@@ -23,8 +23,8 @@
 use crate::sample::{MAX_MOTORS, ThrustSource, VerticalSample};
 use crate::thrust_curve::ThrustCurve;
 use crate::thrust_inputs::{
-    Battery, BatterySource, Demand, DemandSource, MAX_CHANNELS, MotorOutputs, OutputUnit,
-    ThrustParam,
+    Battery, BatterySource, Climb, ClimbSource, Demand, DemandSource, MAX_CHANNELS, MotorOutputs,
+    OutputUnit, ThrustParam,
 };
 use serde::Serialize;
 
@@ -34,6 +34,12 @@ pub const STALE_S: f64 = 0.5;
 /// A battery reading older than this is not used (the battery changes
 /// slowly; some logs write it at 1 Hz), s.
 pub const BATTERY_STALE_S: f64 = 2.0;
+/// A climb rate older than this is not used: CTUN and VFR_HUD come at 4
+/// to 10 Hz, a rate older than a block says nothing of it, s.
+pub const CLIMB_STALE_S: f64 = 0.5;
+/// A climb rate beyond this is not a multicopter's (a unit or a filter
+/// gone wrong): dropped, m/s.
+const MAX_CLIMB_M_S: f64 = 30.0;
 /// A motor output fraction further than this outside 0..1 is not a motor
 /// command (a wrong range or a channel that is no motor): the record is
 /// dropped.
@@ -60,6 +66,10 @@ pub struct VerticalCounters {
     pub bad_demand: u64,
     /// Battery records without a usable voltage.
     pub bad_battery: u64,
+    /// Climb-rate records used.
+    pub climb_records: u64,
+    /// Climb-rate records dropped: not finite or beyond a multicopter's.
+    pub bad_climb: u64,
     /// Records of a less preferred source than the one in use (PWMs beside
     /// actuator_motors, a second demand or battery message).
     pub other_source: u64,
@@ -243,6 +253,8 @@ pub struct VerticalStats {
     pub demand: Option<DemandSource>,
     /// The battery message in use, where any was read.
     pub battery: Option<BatterySource>,
+    /// The climb rate's message in use, where any was read.
+    pub climb: Option<ClimbSource>,
     /// Motors per vertical sample from motor outputs.
     pub motor_count: Option<u8>,
     /// The PWM range used, us, and where it came from.
@@ -266,6 +278,8 @@ pub struct VerticalHold {
     demand_source: Option<DemandSource>,
     battery: Option<(Battery, f64)>,
     battery_source: Option<BatterySource>,
+    climb: Option<(f64, f64)>,
+    climb_source: Option<ClimbSource>,
     collective_sum: f64,
     hover_sum: f64,
     /// What was used and dropped.
@@ -337,6 +351,9 @@ impl VerticalHold {
 
     /// A collective demand at `t_s`.
     pub fn demand(&mut self, t_s: f64, d: Demand) {
+        if let Some(c) = d.climb {
+            self.climb(t_s, c);
+        }
         if *self.demand_source.get_or_insert(d.source) != d.source {
             self.counters.other_source += 1;
         } else if d.value.is_finite() && (0.0..=1.0 + FRACTION_SLACK).contains(&d.value) {
@@ -344,6 +361,18 @@ impl VerticalHold {
             self.demand = Some((d.value.min(1.0), d.source, t_s));
         } else {
             self.counters.bad_demand += 1;
+        }
+    }
+
+    /// A climb rate at `t_s`.
+    pub fn climb(&mut self, t_s: f64, c: Climb) {
+        if *self.climb_source.get_or_insert(c.source) != c.source {
+            self.counters.other_source += 1;
+        } else if c.m_s.is_finite() && c.m_s.abs() <= MAX_CLIMB_M_S {
+            self.counters.climb_records += 1;
+            self.climb = Some((c.m_s, t_s));
+        } else {
+            self.counters.bad_climb += 1;
         }
     }
 
@@ -406,6 +435,10 @@ impl VerticalHold {
             source,
             voltage_v: battery.and_then(|b| b.voltage_v),
             current_a: battery.and_then(|b| b.current_a),
+            climb_m_s: self
+                .climb
+                .filter(|(_, at)| (t_s - at).abs() <= CLIMB_STALE_S)
+                .map(|(c, _)| c as f32),
         })
     }
 
@@ -418,6 +451,7 @@ impl VerticalHold {
             motors: self.motors.map(|(_, _, unit, _)| unit),
             demand: self.demand.map(|(_, s, _)| s),
             battery: self.battery.map(|(b, _)| b.source),
+            climb: self.climb_source,
             motor_count: self.motors.map(|(_, n, _, _)| n),
             pwm_range: self.params.pwm_range(),
             curve: self.params.curve(),
@@ -478,6 +512,7 @@ mod tests {
             Demand {
                 value: 0.4,
                 source: DemandSource::Ctun,
+                climb: None,
             },
         );
         let v = h.at(0.2, 9.8).unwrap();
@@ -490,6 +525,7 @@ mod tests {
             Demand {
                 value: 0.45,
                 source: DemandSource::Ctun,
+                climb: None,
             },
         );
         assert_eq!(h.at(0.7, 9.8).unwrap().source, ThrustSource::Motors);
@@ -499,9 +535,45 @@ mod tests {
             Demand {
                 value: 0.9,
                 source: DemandSource::VfrHud,
+                climb: None,
             },
         );
         assert_eq!(h.counters.other_source, 1);
+    }
+
+    #[test]
+    fn the_climb_rate_is_held_with_its_age_and_one_source() {
+        let mut h = VerticalHold::default();
+        h.motors(0.0, &pwm(&[1500.0; 4]));
+        assert_eq!(h.at(0.0, 9.8).unwrap().climb_m_s, None);
+        // CTUN's climb rate travels with its demand
+        let ctun = |c| Demand {
+            value: 0.4,
+            source: DemandSource::Ctun,
+            climb: Some(Climb {
+                m_s: c,
+                source: ClimbSource::Ctun,
+            }),
+        };
+        h.demand(0.0, ctun(1.25));
+        assert_eq!(h.at(0.1, 9.8).unwrap().climb_m_s, Some(1.25));
+        // a second source is not interleaved; a wild value is dropped
+        let lp = Climb {
+            m_s: -3.0,
+            source: ClimbSource::LocalPositionNed,
+        };
+        h.climb(0.2, lp);
+        h.demand(0.3, ctun(f64::NAN));
+        h.demand(0.3, ctun(45.0));
+        assert_eq!((h.counters.other_source, h.counters.bad_climb), (1, 2));
+        h.motors(0.4, &pwm(&[1500.0; 4]));
+        assert_eq!(h.at(0.4, 9.8).unwrap().climb_m_s, Some(1.25));
+        // stale after CLIMB_STALE_S
+        assert_eq!(
+            h.at(0.0 + CLIMB_STALE_S + 0.05, 9.8).unwrap().climb_m_s,
+            None
+        );
+        assert_eq!(h.stats().climb, Some(ClimbSource::Ctun));
     }
 
     #[test]

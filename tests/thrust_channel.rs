@@ -172,6 +172,7 @@ fn fly(f: &Flight) -> Vec<FlightSample> {
                     source: ThrustSource::Motors,
                     voltage_v: Some((volt + 0.02 * n01.sample(&mut rng)) as f32),
                     current_a: Some(current as f32),
+                    climb_m_s: None,
                 }),
             });
         }

@@ -34,6 +34,7 @@ fn series(n: usize, ts: f64) -> VerticalSeries {
             .push(9.81 * (1.0 + 0.15 * (c - 0.5)) + 0.05 * (9.0 * t).sin());
         v.voltage_v.push((16.4 - 0.01 * t) as f32);
         v.current_a.push((10.0 + 2.0 * (0.7 * t).sin()) as f32);
+        v.climb_m_s.push((1.5 * (0.3 * t).sin()) as f32);
     }
     v
 }
@@ -72,6 +73,7 @@ fn held(truth: &VerticalSeries, k: usize) -> VerticalSample {
         motors: truth.motors[m],
         voltage_v: Some(truth.voltage_v[b]),
         current_a: Some(truth.current_a[b]),
+        climb_m_s: Some(truth.climb_m_s[b]),
         ..truth.sample(k)
     }
 }
@@ -134,6 +136,9 @@ fn the_vertical_channel_reads_back_alike_from_every_format() {
                 dv.abs() < 1e-3 && da.abs() < 1e-2,
                 "{name} {k}: battery {dv} {da}"
             );
+            // DataFlash's CRt is an int16 of cm/s
+            let dw = v.climb_m_s.unwrap() - want.climb_m_s.unwrap();
+            assert!(dw.abs() < 0.0051, "{name} {k}: climb rate {dw}");
         }
         read.push(samples);
     }

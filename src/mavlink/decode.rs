@@ -17,7 +17,7 @@
 use super::dialect::{MavAutopilot, MavLandedState, MavMessage, MavModeFlag, MavType};
 pub use crate::config::{ImuSource, ReferenceFamily, ReferenceSource};
 use crate::gate::ImuSample;
-use crate::thrust_inputs::{Battery, Demand, MotorOutputs, ThrustParam};
+use crate::thrust_inputs::{Battery, Climb, Demand, MotorOutputs, ThrustParam};
 use serde::Serialize;
 
 use crate::flight_mode;
@@ -71,6 +71,8 @@ pub enum Event {
     Demand(Demand),
     /// A battery reading.
     Battery(Battery),
+    /// The autopilot's climb rate (the thrust channel's inflow).
+    Climb(Climb),
     /// A parameter of the thrust curve or the motor outputs.
     Param(ThrustParam, f64),
     /// PX4's hover thrust estimate, 0..1 (a cross-check).

@@ -5,7 +5,8 @@
 //! | SERVO_OUTPUT_RAW (port 0) | `servo1_raw..servo8_raw` PWM us | motor PWMs |
 //! | ACTUATOR_OUTPUT_STATUS | `actuator[i]` of the `active` bits, PWM us | motor PWMs |
 //! | ATTITUDE_TARGET | `thrust` 0..1 | demand |
-//! | VFR_HUD | `throttle` % | demand |
+//! | VFR_HUD | `throttle` %, `climb` m/s | demand (with the climb rate) |
+//! | LOCAL_POSITION_NED | `vz` m/s, down positive | climb rate `-vz` |
 //! | SYS_STATUS | `voltage_battery` mV (65535 unknown), `current_battery` cA (-1 unknown) | battery |
 //! | BATTERY_STATUS (id 0) | `voltages[]` mV per cell (65535 unused), `current_battery` cA | battery |
 //! | PARAM_VALUE | `param_id`, `param_value` | parameter |
@@ -19,7 +20,8 @@
 use super::decode::Event;
 use super::dialect::{MavAutopilot, MavMessage, SERVO_OUTPUT_RAW_DATA};
 use crate::thrust_inputs::{
-    Battery, BatterySource, Demand, DemandSource, MotorOutputs, OutputUnit, ThrustParam,
+    Battery, BatterySource, Climb, ClimbSource, Demand, DemandSource, MotorOutputs, OutputUnit,
+    ThrustParam,
 };
 
 /// The thrust channel's event of one of the vehicle's messages, if any.
@@ -39,10 +41,19 @@ pub fn thrust_event(msg: &MavMessage) -> Option<Event> {
         MavMessage::ATTITUDE_TARGET(a) => Event::Demand(Demand {
             value: f64::from(a.thrust),
             source: DemandSource::AttitudeTarget,
+            climb: None,
         }),
         MavMessage::VFR_HUD(v) => Event::Demand(Demand {
             value: f64::from(v.throttle) / 100.0,
             source: DemandSource::VfrHud,
+            climb: Some(Climb {
+                m_s: f64::from(v.climb),
+                source: ClimbSource::VfrHud,
+            }),
+        }),
+        MavMessage::LOCAL_POSITION_NED(p) => Event::Climb(Climb {
+            m_s: -f64::from(p.vz),
+            source: ClimbSource::LocalPositionNed,
         }),
         MavMessage::SYS_STATUS(s) => Event::Battery(Battery {
             voltage_v: millivolts(s.voltage_battery),
@@ -97,8 +108,8 @@ fn centiamps(ca: i16) -> Option<f32> {
 mod tests {
     use super::*;
     use crate::mavlink::dialect::{
-        BATTERY_STATUS_DATA, HEARTBEAT_DATA, MavType, PARAM_VALUE_DATA, SYS_STATUS_DATA,
-        VFR_HUD_DATA,
+        BATTERY_STATUS_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, MavType, PARAM_VALUE_DATA,
+        SYS_STATUS_DATA, VFR_HUD_DATA,
     };
 
     #[test]
@@ -143,11 +154,26 @@ mod tests {
         assert_eq!(
             thrust_event(&MavMessage::VFR_HUD(VFR_HUD_DATA {
                 throttle: 45,
+                climb: 1.5,
                 ..Default::default()
             })),
             Some(Event::Demand(Demand {
                 value: 0.45,
-                source: DemandSource::VfrHud
+                source: DemandSource::VfrHud,
+                climb: Some(Climb {
+                    m_s: 1.5,
+                    source: ClimbSource::VfrHud
+                }),
+            }))
+        );
+        assert_eq!(
+            thrust_event(&MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+                vz: 0.75,
+                ..Default::default()
+            })),
+            Some(Event::Climb(Climb {
+                m_s: -0.75,
+                source: ClimbSource::LocalPositionNed
             }))
         );
         assert_eq!(

@@ -14,7 +14,7 @@ use super::dialect::{
     RAW_IMU_DATA, RC_CHANNELS_DATA,
 };
 use super::flight_log_vertical::{
-    BATTERY_RATE_HZ, SERVO_RATE_HZ, battery_messages, param_messages, servo_outputs,
+    BATTERY_RATE_HZ, SERVO_RATE_HZ, battery_messages, climb_message, param_messages, servo_outputs,
 };
 use crate::sim::{Flight, Scenario};
 use crate::thrust_curve::ThrustCurve;
@@ -152,6 +152,10 @@ pub fn flight_messages<'a>(
             // no battery messages for a series without a voltage
             if k % battery_every == 0 && !v.voltage_v.is_empty() {
                 out.extend(battery_messages(v, i).map(|m| (t_us, m)));
+            }
+            if k % battery_every == 0 {
+                let boot_ms = ((BOOT_OFFSET_US + t_us) / 1000) as u32;
+                out.extend(climb_message(v, flying.then_some(i), boot_ms).map(|m| (t_us, m)));
             }
         }
         out.push((

@@ -7,14 +7,15 @@
 //! | PARAM_VALUE | once, first | the curve's parameters ([`curve_params`]) |
 //! | SERVO_OUTPUT_RAW | 50 Hz | motors on servo 1 to `motor_count`, `PWM = 1000 + 1000 x` us (`x` the output fraction; 1000 on the ground) |
 //! | SYS_STATUS, BATTERY_STATUS | 10 Hz | voltage (mV; BATTERY_STATUS the whole pack in `voltages[0]`), current (cA) |
+//! | LOCAL_POSITION_NED | 10 Hz | `vz = -climb rate` (m/s, NED), where the series has one |
 //! | RAW_IMU `zacc` | the IMU rate | `-specific_force` in milli-g in flight (instead of `-g`) |
 //!
 //! The onboard logs ([`crate::logs::simulated`]) carry the same values in
 //! their own messages and topics.
 
 use super::dialect::{
-    BATTERY_STATUS_DATA, MavBatteryFunction, MavMessage, MavParamType, PARAM_VALUE_DATA,
-    SERVO_OUTPUT_RAW_DATA, SYS_STATUS_DATA,
+    BATTERY_STATUS_DATA, LOCAL_POSITION_NED_DATA, MavBatteryFunction, MavMessage, MavParamType,
+    PARAM_VALUE_DATA, SERVO_OUTPUT_RAW_DATA, SYS_STATUS_DATA,
 };
 use crate::sample::VerticalSeries;
 use crate::thrust_curve::ThrustCurve;
@@ -120,6 +121,22 @@ pub fn servo_outputs(v: &VerticalSeries, i: Option<usize>, time_usec: u32) -> Ma
         servo8_raw: ch[7],
         port: 0,
     })
+}
+
+/// LOCAL_POSITION_NED of sample `i` (clamped to the series; 0 on the
+/// ground), None for a series without a climb rate.
+pub fn climb_message(
+    v: &VerticalSeries,
+    i: Option<usize>,
+    time_boot_ms: u32,
+) -> Option<MavMessage> {
+    let last = v.climb_m_s.len().checked_sub(1)?;
+    let w = i.map_or(0.0, |i| v.climb_m_s[i.min(last)]);
+    Some(MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+        time_boot_ms,
+        vz: -w,
+        ..Default::default()
+    }))
 }
 
 /// SYS_STATUS and BATTERY_STATUS of sample `i` (clamped to the series).

@@ -34,7 +34,13 @@
 //! sampled at the IMU rate so that it aliases; `H_accel` the accelerometer
 //! noise filter of the paper; voltage and current with white noise; the
 //! outputs `x_i` as sent. The altitude controller sees the altitude and
-//! climb rate with slowly varying errors (an estimator's, not white noise).
+//! climb rate with slowly varying errors (an estimator's, not white noise);
+//! the climb rate it sees is logged too, behind a first-order lag of
+//! [`CLIMB_LOG_LAG_S`] (a navigation filter's or a barometer's):
+//!
+//! ```text
+//! w_log' = (z' + e_w - w_log) / CLIMB_LOG_LAG_S,   e_w: Gauss-Markov, climb_rate_sd_m_s, 0.5 s
+//! ```
 
 use super::altitude::{AltitudeController, setpoints};
 use super::motors::{Geometry, MotorPlant};
@@ -83,6 +89,8 @@ pub struct HoverPoint {
 /// Correlation times of the altitude and climb rate estimates' errors, s.
 const ALTITUDE_ERROR_TAU_S: f64 = 3.0;
 const CLIMB_RATE_ERROR_TAU_S: f64 = 0.5;
+/// Lag of the logged climb rate behind the controller's, s.
+pub const CLIMB_LOG_LAG_S: f64 = 0.15;
 /// Standard air density, kg/m^3.
 const AIR_DENSITY: f64 = 1.225;
 /// Random streams of the vertical channel (the lateral axes use 0 to 11).
@@ -291,6 +299,8 @@ pub fn simulate_vertical(
     let (mut z, mut vz, mut drawn_ah) = (v.profile.hold_m, 0.0, 0.0);
     let mut ctrl = AltitudeController::new(v.hover_guess.unwrap_or(hover_start.collective));
     let mut warm = [0.0; 3];
+    let mut climb_log = 0.0;
+    let climb_gain = (ts / CLIMB_LOG_LAG_S).min(1.0);
     let decay = (-h / v.motor_tau_s.max(1e-4)).exp();
 
     let mut series = VerticalSeries {
@@ -328,6 +338,8 @@ pub fn simulate_vertical(
         truth.altitude_m.push(z);
         truth.thrust_n.push(thrust);
         truth.voltage_v.push(volts);
+        climb_log += (vz + vz_err[k] - climb_log) * climb_gain;
+        series.climb_m_s.push(climb_log as f32);
         // control
         let u = ctrl.update(&sps[k], z + z_err[k], vz + vz_err[k], cc, ts);
         truth.collective.push(u);

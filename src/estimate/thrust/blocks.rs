@@ -9,6 +9,8 @@
 //! cbar = mean over accepted samples of mean_i c(x_i)
 //! c_i  = mean over accepted samples of c(x_i)          (each motor)
 //! lnV  = ln(mean V / V_ref)                            (where streamed)
+//! w    = mean climb rate                               (where streamed in at least half the samples)
+//! a_h  = |(mean a_roll, mean a_pitch)|                 (the lateral specific force: rotor drag)
 //! ```
 //!
 //! Means first, logs after: a mean removes vibration, a log of a noisy
@@ -36,6 +38,12 @@ pub struct Block {
     pub per_motor: bool,
     /// Mean voltage, V, where streamed.
     pub voltage_v: Option<f64>,
+    /// Mean measured climb rate, m/s, where streamed in at least half the
+    /// accepted samples.
+    pub climb_m_s: Option<f64>,
+    /// Magnitude of the mean lateral specific force, m/s^2 (the rotors'
+    /// drag: the airspeed).
+    pub lateral_accel: f64,
     /// Samples accepted.
     pub samples: usize,
 }
@@ -55,6 +63,9 @@ pub struct BlockBuilder {
     per_motor: bool,
     v: f64,
     n_v: usize,
+    w: f64,
+    n_w: usize,
+    lateral: [f64; 2],
     void: bool,
 }
 
@@ -74,6 +85,9 @@ impl BlockBuilder {
             per_motor: true,
             v: 0.0,
             n_v: 0,
+            w: 0.0,
+            n_w: 0,
+            lateral: [0.0; 2],
             void: false,
         }
     }
@@ -119,6 +133,13 @@ impl BlockBuilder {
             self.v += v;
             self.n_v += 1;
         }
+        if let Some(w) = s.climb_m_s {
+            self.w += w;
+            self.n_w += 1;
+        }
+        for (l, a) in self.lateral.iter_mut().zip(&s.lateral) {
+            *l += a;
+        }
     }
 
     fn finish(&mut self) -> Option<Block> {
@@ -139,6 +160,8 @@ impl BlockBuilder {
                     motor_count: self.motor_count,
                     per_motor: self.per_motor,
                     voltage_v: (self.n_v > 0).then(|| self.v / self.n_v as f64),
+                    climb_m_s: (2 * self.n_w >= n).then(|| self.w / self.n_w as f64),
+                    lateral_accel: (self.lateral[0] / nf).hypot(self.lateral[1] / nf),
                     samples: n,
                 }
             })
@@ -159,6 +182,8 @@ mod tests {
             motor_count: 4,
             per_motor: true,
             voltage_v: Some(16.0),
+            climb_m_s: None,
+            lateral: [0.0; 2],
         }
     }
 

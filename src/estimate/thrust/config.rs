@@ -129,6 +129,8 @@ impl ThrustConfig {
                     ph.max_command_rise,
                     ph.settle_band,
                     ph.max_command_step,
+                    ph.max_descent,
+                    ph.max_lateral_accel,
                 ]
                 .iter()
                 .all(|v| *v > 0.0),
@@ -163,6 +165,11 @@ pub struct PhaseLimits {
     pub settle_band: f64,
     /// Largest step of `ln cbar` from the block before (a manoeuvre under way).
     pub max_command_step: f64,
+    /// Fastest measured descent of a block, m/s (beyond: the vortex-ring range).
+    pub max_descent: f64,
+    /// Largest lateral specific force of a block mean, m/s^2 (beyond:
+    /// fast flight or a strong wind, an inflow not modelled).
+    pub max_lateral_accel: f64,
     /// Blocks left out after any block this gate left out (the
     /// manoeuvre's wake: the inflow and the controller settling).
     pub recover_blocks: usize,
@@ -173,9 +180,11 @@ impl Default for PhaseLimits {
         Self {
             max_block_accel: 2.5,
             max_command_drop: 0.15,
-            max_command_rise: 0.3,
+            max_command_rise: 0.45,
             settle_band: 0.06,
             max_command_step: 0.3,
+            max_descent: 2.0,
+            max_lateral_accel: 2.5,
             recover_blocks: 3,
         }
     }

@@ -64,6 +64,11 @@ pub struct GatedVertical {
     pub per_motor: bool,
     /// Battery voltage, V, where streamed and finite.
     pub voltage_v: Option<f64>,
+    /// The autopilot's climb rate, up positive, m/s, where streamed and finite.
+    pub climb_m_s: Option<f64>,
+    /// The lateral axes' specific force (roll, pitch), m/s^2: the rotors'
+    /// drag, which grows with the airspeed.
+    pub lateral: [f64; 2],
 }
 
 impl GatedVertical {
@@ -165,6 +170,8 @@ impl ThrustGate {
                 .voltage_v
                 .map(f64::from)
                 .filter(|v| v.is_finite() && *v > 0.0),
+            climb_m_s: v.climb_m_s.map(f64::from).filter(|c| c.is_finite()),
+            lateral: [s.axes[0].accel, s.axes[1].accel],
         })
     }
 }
@@ -194,6 +201,7 @@ mod tests {
                 source: ThrustSource::Motors,
                 voltage_v: Some(16.0),
                 current_a: None,
+                climb_m_s: None,
             }),
         }
     }

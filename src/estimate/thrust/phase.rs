@@ -28,6 +28,8 @@
 //! |f_z - g|             <= max_block_accel         (no hard climb or descent)
 //! u_b - L_(b-1)         in [-max_command_drop, +max_command_rise]
 //! |u_b - u_(b-1)|       <= max_command_step        (no manoeuvre under way)
+//! w_b                   >= -max_descent            (the measured climb rate, where logged)
+//! a_h,b                 <= max_lateral_accel       (the rotors' drag: airspeed)
 //! settled                                          (below)
 //! ```
 //!
@@ -44,6 +46,16 @@
 //! the channel is blind to it for that long, never for good. The
 //! `recover_blocks` after any block left out are left out too (the
 //! manoeuvre's wake: the inflow and the controller settle).
+//!
+//! The last two are where the inflow is not the linear `k w` of
+//! [`super::curve_fit`]: a descent faster than about half the rotors'
+//! induced velocity enters the vortex-ring range (`erle-pxf` 181 falls at
+//! 5 to 10 m/s with the command up 40 % and `f_z` below `g`), and fast
+//! flight or a strong wind (`peterbarker_3`: the lateral specific force
+//! at 2.5 to 3.9 m/s^2, the command up 30 % at `f_z` below `g`, climb rate
+//! 0) changes the rotors' inflow and translational lift with an airspeed
+//! massest does not measure. On the 16 real flights 1 % of blocks are
+//! beyond each limit; on the simulator none (its `a_h` stays under 0.7).
 //!
 //! Measured on the 16 real flights and the mismatch simulator
 //! (`examples/thrust_trace.rs`, docs/thrust.md): the spool-up and the
@@ -78,6 +90,10 @@ pub struct PhaseCounts {
     pub accel: u64,
     /// The command stepping from the block before.
     pub command_step: u64,
+    /// A descent in the vortex-ring range (the measured climb rate).
+    pub descent: u64,
+    /// Fast flight or a strong wind (the lateral specific force).
+    pub airspeed: u64,
     /// Within `recover_blocks` after a block left out.
     pub recovering: u64,
 }
@@ -146,6 +162,8 @@ impl PhaseGate {
             Some(Out::Drop) => c.command_drop += 1,
             Some(Out::Rise) => c.command_rise += 1,
             Some(Out::Step) => c.command_step += 1,
+            Some(Out::Descent) => c.descent += 1,
+            Some(Out::Airspeed) => c.airspeed += 1,
             None if self.since_out < self.limits.recover_blocks => c.recovering += 1,
             None => c.accepted += 1,
         }
@@ -178,6 +196,10 @@ impl PhaseGate {
             Some(Out::Rise)
         } else if step.abs() > l.max_command_step {
             Some(Out::Step)
+        } else if b.climb_m_s.is_some_and(|w| w < -l.max_descent) {
+            Some(Out::Descent)
+        } else if b.lateral_accel > l.max_lateral_accel {
+            Some(Out::Airspeed)
         } else {
             None
         };
@@ -204,6 +226,8 @@ enum Out {
     Drop,
     Rise,
     Step,
+    Descent,
+    Airspeed,
 }
 
 #[cfg(test)]
@@ -220,6 +244,8 @@ mod tests {
             motor_count: 4,
             per_motor: true,
             voltage_v: None,
+            climb_m_s: None,
+            lateral_accel: 0.0,
             samples: 10,
         }
     }

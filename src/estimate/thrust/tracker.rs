@@ -310,8 +310,9 @@ impl ThrustTracker {
         self.motor_noise.iter_mut().for_each(NoiseLearner::restart);
     }
 
-    /// The block's point; the climb rate is a leaky integral of the
-    /// specific force about its slow mean ([`super::curve_fit`]).
+    /// The block's point; the climb rate is the autopilot's where the
+    /// block has one, else a leaky integral of the specific force about
+    /// its slow mean ([`super::curve_fit`]).
     fn point_of(&mut self, b: &Block) -> Point {
         if let Some(v) = b.voltage_v {
             self.last_ln_v = (v / self.cfg.curve.voltage_ref_v).ln();
@@ -324,7 +325,7 @@ impl ThrustTracker {
         Point {
             x1: b.share.ln(),
             x2: self.last_ln_v,
-            x3: self.climb,
+            x3: b.climb_m_s.unwrap_or(self.climb),
             z: f.ln(),
         }
     }

@@ -3,10 +3,19 @@
 //! | message | fields | event |
 //! | --- | --- | --- |
 //! | RCOU | `C1..C14` PWM us (`Ch1..Ch12` in 3.3, `Chan1..Chan8` in 3.2) | motor PWMs |
-//! | CTUN | `ThO` 0..1 (3.4 on); `ThrOut` 0..1000 (3.2, 3.3) | demand |
+//! | CTUN | `ThO` 0..1 (3.4 on); `ThrOut` 0..1000 (3.2, 3.3); `CRt` climb rate | demand (with the climb rate) |
 //! | BAT | `Volt` V, `Curr` A, instance `Inst` / `Instance` 0 | battery |
 //! | CURR | `Volt`, `Curr`: V and A as floats (3.4); centivolts and centiamps as integers (3.2, 3.3) | battery |
 //! | PARM | `Name`, `Value` | parameter (the thrust curve's, the motor range's, SERVOn_FUNCTION, FRAME_CLASS) |
+//!
+//! A CTUN without a throttle output (the simulator's `TimeUS,CRt`) gives
+//! the climb rate alone.
+//!
+//! CTUN `CRt` is the inertial navigation's climb rate: an int16 in cm/s
+//! in every log here (3.2 `TimeMS,...,DCRt,CRt` `...hh`; 3.4 to 3.6
+//! `TimeUS,ThI,...,DCRt,CRt` `...hh`; the FMTU units `n` and multiplier
+//! `B`, 0.01, of the later releases), a float in m/s where a release logs
+//! it as one.
 //!
 //! The older logs' throttle output (`ThrOut`, 0..1000) is CTUN's in 3.2 and
 //! 3.3 (CURR repeats it); read once, from CTUN.
@@ -14,7 +23,8 @@
 use super::format::{Column, Format, column, text};
 use crate::mavlink::decode::Event;
 use crate::thrust_inputs::{
-    Battery, BatterySource, Demand, DemandSource, MotorOutputs, OutputUnit, ThrustParam,
+    Battery, BatterySource, Climb, ClimbSource, Demand, DemandSource, MotorOutputs, OutputUnit,
+    ThrustParam,
 };
 
 type Field = (usize, Column);
@@ -33,8 +43,9 @@ pub enum ThrustRole {
         column: Column,
         count: u8,
     },
-    /// CTUN: the throttle output and its scale to 0..1.
-    Ctun(Field, f64),
+    /// CTUN: the throttle output and its scale to 0..1 (where logged),
+    /// the climb rate and its scale to m/s (where logged); at least one.
+    Ctun(Option<(Field, f64)>, Option<(Field, f64)>),
     /// BAT or CURR: voltage, current (where logged), their scale to V and
     /// A, the instance (where logged).
     Battery {
@@ -56,11 +67,20 @@ pub fn role(f: &Format) -> Option<ThrustRole> {
     let float = column(b'f');
     Some(match f.name.as_str() {
         "RCOU" => rcou(f).unwrap_or(ThrustRole::Missing),
-        "CTUN" => match (get("ThO"), get("ThrOut")) {
-            (Some(o), _) => ThrustRole::Ctun(o, 1.0),
-            (None, Some(o)) => ThrustRole::Ctun(o, 1e-3),
-            _ => ThrustRole::Missing,
-        },
+        "CTUN" => {
+            // integer column: cm/s (module docs)
+            let climb = get("CRt").map(|c| (c, if Some(c.1) == float { 1.0 } else { 0.01 }));
+            let demand = match (get("ThO"), get("ThrOut")) {
+                (Some(o), _) => Some((o, 1.0)),
+                (None, Some(o)) => Some((o, 1e-3)),
+                _ => None,
+            };
+            if demand.is_none() && climb.is_none() {
+                ThrustRole::Missing
+            } else {
+                ThrustRole::Ctun(demand, climb)
+            }
+        }
         "BAT" | "CURR" => match get("Volt") {
             Some(volt) => ThrustRole::Battery {
                 // integer columns: centivolts and centiamps (ArduCopter 3.2, 3.3)
@@ -131,10 +151,24 @@ pub fn event(role: &ThrustRole, p: &[u8]) -> Result<Option<Event>, Missing> {
             });
             Event::Motors(MotorOutputs::new(OutputUnit::Pwm, ch))
         }
-        ThrustRole::Ctun(o, scale) => Event::Demand(Demand {
-            value: value(o, p)? * scale,
-            source: DemandSource::Ctun,
-        }),
+        ThrustRole::Ctun(demand, climb) => {
+            let climb = match climb {
+                Some((c, s)) => Some(Climb {
+                    m_s: value(c, p)? * s,
+                    source: ClimbSource::Ctun,
+                }),
+                None => None,
+            };
+            match (demand, climb) {
+                (Some((o, scale)), _) => Event::Demand(Demand {
+                    value: value(o, p)? * scale,
+                    source: DemandSource::Ctun,
+                    climb,
+                }),
+                (None, Some(c)) => Event::Climb(c),
+                (None, None) => return Err(Missing),
+            }
+        }
         ThrustRole::Battery {
             volt,
             curr,
@@ -213,15 +247,19 @@ mod tests {
         };
         assert!((b.voltage_v.unwrap() - 11.85).abs() < 1e-5);
         assert!((b.current_a.unwrap() - 12.34).abs() < 1e-5);
-        let ctun = Format::new(7, "CTUN", 3 + 10, "Ihhh", "TimeMS,ThrIn,AngBst,ThrOut").unwrap();
+        let ctun =
+            Format::new(7, "CTUN", 3 + 12, "Ihhhh", "TimeMS,ThrIn,AngBst,ThrOut,CRt").unwrap();
         let mut p = 100u32.to_le_bytes().to_vec();
-        for v in [400i16, 0, 450] {
+        for v in [400i16, 0, 450, -125] {
             p.extend_from_slice(&v.to_le_bytes());
         }
         let Ok(Some(Event::Demand(d))) = event(&role(&ctun).unwrap(), &p) else {
             panic!("no demand")
         };
         assert!((d.value - 0.45).abs() < 1e-12);
+        // CRt as an int16: cm/s
+        let c = d.climb.unwrap();
+        assert!((c.m_s + 1.25).abs() < 1e-12 && c.source == ClimbSource::Ctun);
         // PARM with a name massest uses, and one it does not
         let parm = Format::new(8, "PARM", 3 + 28, "QNf", "TimeUS,Name,Value").unwrap();
         let r = role(&parm).unwrap();

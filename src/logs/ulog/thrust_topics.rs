@@ -9,6 +9,7 @@
 //! | vehicle_thrust_setpoint (v1.13 on) | `xyz[2]`, negative up | demand `-xyz[2]` |
 //! | battery_status | `voltage_v` (else `voltage_filtered_v`) V, `current_a` A (-1 unknown) | battery |
 //! | hover_thrust_estimate | `hover_thrust` where `valid` | hover thrust (a cross-check) |
+//! | vehicle_local_position | `vz` m/s (NED: down positive) where `v_z_valid` | climb rate `-vz` |
 //! | the header's parameters | PWM_MAIN_MIN/MAX, THR_MDL_FAC, CA_ROTOR_COUNT, MAV_TYPE | parameter |
 //!
 //! `actuator_motors.control` is 0..1 for the motors of a multirotor in
@@ -18,8 +19,8 @@
 use super::layout::{FieldRef, Layout};
 use crate::mavlink::decode::Event;
 use crate::thrust_inputs::{
-    Battery, BatterySource, Demand, DemandSource, MAX_CHANNELS, MotorOutputs, OutputUnit,
-    ThrustParam,
+    Battery, BatterySource, Climb, ClimbSource, Demand, DemandSource, MAX_CHANNELS, MotorOutputs,
+    OutputUnit, ThrustParam,
 };
 
 /// What a thrust topic's format carries: plain offsets.
@@ -39,6 +40,8 @@ pub enum ThrustRole {
     Battery(FieldRef, Option<FieldRef>),
     /// hover_thrust_estimate: the estimate, its validity.
     HoverThrust(FieldRef, Option<FieldRef>),
+    /// vehicle_local_position: `vz` (down positive), its validity.
+    Climb(FieldRef, Option<FieldRef>),
     /// A thrust topic whose format lacks a field needed.
     Missing,
 }
@@ -79,6 +82,9 @@ pub fn role(name: &str, l: &Layout) -> Option<ThrustRole> {
         "hover_thrust_estimate" => l
             .field("hover_thrust")
             .map(|h| ThrustRole::HoverThrust(h, l.field("valid"))),
+        "vehicle_local_position" => l
+            .field("vz")
+            .map(|v| ThrustRole::Climb(v, l.field("v_z_valid"))),
         _ => return None,
     };
     Some(role.unwrap_or(ThrustRole::Missing))
@@ -117,6 +123,7 @@ pub fn event(role: &ThrustRole, p: &[u8]) -> Result<Option<Event>, Missing> {
         ThrustRole::Demand(f, sign, source) => Event::Demand(Demand {
             value: sign * g(&f)?,
             source,
+            climb: None,
         }),
         ThrustRole::Battery(v, c) => Event::Battery(Battery {
             voltage_v: Some(g(&v)? as f32),
@@ -132,6 +139,15 @@ pub fn event(role: &ThrustRole, p: &[u8]) -> Result<Option<Event>, Missing> {
                 return Ok(None);
             }
             Event::HoverThrust(g(&h)?)
+        }
+        ThrustRole::Climb(v, valid) => {
+            if valid.map(|v| g(&v)).transpose()? == Some(0.0) {
+                return Ok(None);
+            }
+            Event::Climb(Climb {
+                m_s: -g(&v)?,
+                source: ClimbSource::VehicleLocalPosition,
+            })
         }
         ThrustRole::Missing => return Err(Missing),
     }))
@@ -186,6 +202,20 @@ mod tests {
             panic!("no battery")
         };
         assert_eq!((b.voltage_v, b.current_a), (Some(15.5), None));
+        let l = layout("vehicle_local_position:uint64_t timestamp;float vz;bool v_z_valid;");
+        let mut p = 5u64.to_le_bytes().to_vec();
+        p.extend_from_slice(&0.5f32.to_le_bytes());
+        p.push(1);
+        let Ok(Some(Event::Climb(c))) = event(&role("vehicle_local_position", &l).unwrap(), &p)
+        else {
+            panic!("no climb")
+        };
+        assert_eq!((c.m_s, c.source), (-0.5, ClimbSource::VehicleLocalPosition));
+        *p.last_mut().unwrap() = 0;
+        assert_eq!(
+            event(&role("vehicle_local_position", &l).unwrap(), &p),
+            Ok(None)
+        );
         let l = layout("battery_status:uint64_t timestamp;float current_a;");
         assert_eq!(role("battery_status", &l), Some(ThrustRole::Missing));
     }
