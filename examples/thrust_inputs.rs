@@ -3,7 +3,8 @@
 //! flights in `../shared/data/real-flight-logs/`): the thrust source
 //! (motor outputs as PWMs or fractions, or a collective demand), the
 //! battery message, the motor count, the PWM range and where it came from,
-//! and the share of flight samples that carry a vertical sample. A
+//! the share of flight samples that carry a vertical sample, and the
+//! climb rate's message. A
 //! markdown table on stdout (docs/thrust-inputs.md is its output).
 
 #[path = "common/real_logs.rs"]
@@ -22,9 +23,9 @@ fn main() -> anyhow::Result<()> {
     c.input.min_rate_hz = 20.0;
     let cfg = settings::reader(&c);
     println!(
-        "| file | thrust source | battery | motors | PWM range us (from) | curve expo, spin | flight samples | with vertical | stale | armed IMU samples with a command | records dropped (outputs, demand, battery) | mean command | PX4 hover estimate |"
+        "| file | thrust source | battery | motors | PWM range us (from) | curve expo, spin | flight samples | with vertical | stale | armed IMU samples with a command | records dropped (outputs, demand, battery) | mean command | PX4 hover estimate | climb rate (samples with one) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for path in files {
         let bytes = std::fs::read(&path)?;
         let st = read_log(&bytes[..], &cfg, |_| {})?;
@@ -71,7 +72,7 @@ fn row(path: &std::path::Path, st: &LogStats) -> String {
     };
     let opt = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.3}"));
     format!(
-        "| `{name}` | {source} | {} | {} | {range} | {:.2}, {:.2}..{:.2} | {flight} | {} ({share}) | {} | {armed} | {}, {}, {} | {} | {} |",
+        "| `{name}` | {source} | {} | {} | {range} | {:.2}, {:.2}..{:.2} | {flight} | {} ({share}) | {} | {armed} | {}, {}, {} | {} | {} | {} ({}) |",
         v.battery.map_or("none".to_string(), |b| json(&b)),
         v.motor_count.map_or("-".to_string(), |n| n.to_string()),
         v.curve.expo,
@@ -84,6 +85,8 @@ fn row(path: &std::path::Path, st: &LogStats) -> String {
         c.bad_battery,
         opt(v.mean_collective),
         opt(v.mean_hover_thrust),
+        v.climb.map_or("none".to_string(), |s| json(&s)),
+        c.climb_samples,
     )
 }
 

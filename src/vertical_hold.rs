@@ -70,6 +70,8 @@ pub struct VerticalCounters {
     pub climb_records: u64,
     /// Climb-rate records dropped: not finite or beyond a multicopter's.
     pub bad_climb: u64,
+    /// Vertical samples with a fresh climb rate.
+    pub climb_samples: u64,
     /// Records of a less preferred source than the one in use (PWMs beside
     /// actuator_motors, a second demand or battery message).
     pub other_source: u64,
@@ -426,6 +428,11 @@ impl VerticalHold {
             .filter(|(_, at)| (t_s - at).abs() <= BATTERY_STALE_S)
             .map(|(b, _)| b);
         self.counters.samples += 1;
+        let climb_m_s = self
+            .climb
+            .filter(|(_, at)| (t_s - at).abs() <= CLIMB_STALE_S)
+            .map(|(c, _)| c as f32);
+        self.counters.climb_samples += u64::from(climb_m_s.is_some());
         let n = usize::from(motor_count);
         self.collective_sum += motors[..n].iter().map(|v| f64::from(*v)).sum::<f64>() / n as f64;
         Some(VerticalSample {
@@ -435,10 +442,7 @@ impl VerticalHold {
             source,
             voltage_v: battery.and_then(|b| b.voltage_v),
             current_a: battery.and_then(|b| b.current_a),
-            climb_m_s: self
-                .climb
-                .filter(|(_, at)| (t_s - at).abs() <= CLIMB_STALE_S)
-                .map(|(c, _)| c as f32),
+            climb_m_s,
         })
     }
 

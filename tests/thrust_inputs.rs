@@ -8,7 +8,7 @@
 
 use massest::ingest::{LogStats, read_log};
 use massest::settings;
-use massest::thrust_inputs::{BatterySource, DemandSource, OutputUnit};
+use massest::thrust_inputs::{BatterySource, ClimbSource, DemandSource, OutputUnit};
 use std::path::PathBuf;
 
 fn stats(name: &str) -> LogStats {
@@ -200,6 +200,20 @@ fn every_real_flight_gives_its_thrust_channel() {
             let mean = v.mean_collective.unwrap();
             assert!((0.2..0.8).contains(&mean), "{n}: mean command {mean}");
         }
+        // the measured climb rate: CTUN CRt on every ArduCopter log,
+        // vehicle_local_position on every PX4 one, on nearly every sample
+        let climb = if n.ends_with(".ulg") {
+            ClimbSource::VehicleLocalPosition
+        } else {
+            ClimbSource::Ctun
+        };
+        assert_eq!(v.climb, Some(climb), "{n}: climb rate");
+        assert!(
+            c.climb_samples as f64 >= 0.99 * c.samples as f64,
+            "{n}: {} of {} samples with a climb rate",
+            c.climb_samples,
+            c.samples
+        );
     }
 }
 

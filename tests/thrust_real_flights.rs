@@ -6,11 +6,14 @@
 //! calibration from a simulated flight (with one, a thrust change is
 //! sized and warned of: an alert).
 //!
-//! Three flights still decide one false change each (docs/thrust.md):
-//! sustained climbs and hard manoeuvring whose inflow the model's climb
-//! rate, integrated from the specific force, does not follow. They are
-//! named in [`OPEN`] with what they raise, so that the test fails when
-//! they raise more, or when any other flight raises anything.
+//! Two flights still decide one false change each (docs/thrust.md): the
+//! Erle PXF's, which log no battery voltage, in hard manoeuvring (a climb
+//! with a reversal on 103; on 181 a STABILIZE flight falling at 5 to
+//! 10 m/s, the command up 40 %, after which `y` stays 0.4 to 0.5 higher).
+//! The measured climb rate and the phase gate's descent and airspeed
+//! limits took out peterbarker_3's (a strong wind). They are named in
+//! [`OPEN`] with what they raise, so that the test fails when they raise
+//! more, or when any other flight raises anything.
 
 use massest::pipeline::Channel;
 use massest::replay::{FileStatus, Summary};
@@ -20,11 +23,7 @@ use support::real_flights::{dir, names, run, simulated_calibration};
 
 /// The flights with a false thrust change left (docs/thrust.md): at most
 /// one change each, never an alert uncalibrated.
-const OPEN: [&str; 3] = [
-    "erle-pxf_2014-11-10_103.BIN",
-    "erle-pxf_2014-11-26_181.BIN",
-    "peterbarker_3.BIN",
-];
+const OPEN: [&str; 2] = ["erle-pxf_2014-11-10_103.BIN", "erle-pxf_2014-11-26_181.BIN"];
 
 fn thrust_changes(s: &Summary) -> usize {
     s.changes
