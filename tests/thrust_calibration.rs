@@ -8,17 +8,10 @@ use massest::driver::{Driver, Event};
 use massest::estimate::thrust::calibration::BETWEEN_FLIGHT_PRIOR_SD;
 use massest::sample::{Control, Input};
 use massest::settings;
-use massest::sim::{Mismatch, PayloadStep, Scenario, VerticalScenario, simulate};
+use massest::sim::{PayloadStep, simulate};
 
-const MASS: f64 = 0.455;
-
-fn scenario(seed: u64) -> Scenario {
-    let mut s = Scenario::paper(MASS, seed).with_duration(90.0);
-    s.mismatch = Mismatch::test_vehicle();
-    s.gamma = 0.5;
-    s.vertical = Some(VerticalScenario::quad(MASS).with_battery_for(90.0));
-    s
-}
+mod support;
+use support::thrust_sim::{MASS, scenario};
 
 /// GIVEN a calibration flight announced to the driver WHEN flown to its
 /// disarm THEN the calibration it gives carries the thrust channel's (one

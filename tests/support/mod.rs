@@ -11,3 +11,7 @@ pub mod onboard_corpus;
 // the shared real flight logs
 #[allow(dead_code)]
 pub mod real_flights;
+
+// the thrust channel's simulated vehicle
+#[allow(dead_code)]
+pub mod thrust_sim;
