@@ -5,10 +5,12 @@
 //! (PARAM_REQUEST_READ by name; the autopilot answers with PARAM_VALUE,
 //! which the ingest reads). ArduPilot streams SERVO_OUTPUT_RAW, PX4
 //! ACTUATOR_OUTPUT_STATUS: each is asked of the autopilot that sends it.
+//! LOCAL_POSITION_NED carries the navigation filter's climb rate (`-vz`),
+//! the thrust channel's inflow regressor, on both.
 
 use crate::mavlink::dialect::{
-    ACTUATOR_OUTPUT_STATUS_DATA, BATTERY_STATUS_DATA, MavMessage, PARAM_REQUEST_READ_DATA,
-    SERVO_OUTPUT_RAW_DATA, SYS_STATUS_DATA,
+    ACTUATOR_OUTPUT_STATUS_DATA, BATTERY_STATUS_DATA, LOCAL_POSITION_NED_DATA, MavMessage,
+    PARAM_REQUEST_READ_DATA, SERVO_OUTPUT_RAW_DATA, SYS_STATUS_DATA,
 };
 use crate::thrust_inputs::ThrustParam;
 use ::mavlink::MessageData;
@@ -19,9 +21,13 @@ pub const MOTOR_STREAM_HZ: f64 = 25.0;
 /// Battery messages' rate asked for, Hz (held for 2 s).
 pub const BATTERY_STREAM_HZ: f64 = 5.0;
 
+/// The climb rate's rate asked for, Hz: held for 0.5 s
+/// ([`crate::vertical_hold::CLIMB_STALE_S`]), so at least a few per block.
+pub const CLIMB_STREAM_HZ: f64 = 10.0;
+
 /// The thrust channel's streams, (message id, Hz), for an autopilot that
 /// is PX4 or not.
-pub fn streams(px4: bool) -> [(u32, f64); 3] {
+pub fn streams(px4: bool) -> [(u32, f64); 4] {
     let motors = if px4 {
         ACTUATOR_OUTPUT_STATUS_DATA::ID
     } else {
@@ -31,6 +37,7 @@ pub fn streams(px4: bool) -> [(u32, f64); 3] {
         (motors, MOTOR_STREAM_HZ),
         (SYS_STATUS_DATA::ID, BATTERY_STREAM_HZ),
         (BATTERY_STATUS_DATA::ID, BATTERY_STREAM_HZ),
+        (LOCAL_POSITION_NED_DATA::ID, CLIMB_STREAM_HZ),
     ]
 }
 
@@ -74,5 +81,6 @@ mod tests {
         }
         assert_eq!(streams(false)[0].0, SERVO_OUTPUT_RAW_DATA::ID);
         assert_eq!(streams(true)[0].0, ACTUATOR_OUTPUT_STATUS_DATA::ID);
+        assert!(streams(true).contains(&(LOCAL_POSITION_NED_DATA::ID, CLIMB_STREAM_HZ)));
     }
 }
