@@ -9,7 +9,9 @@
 //! z = ln f_z,   x1 = ln cbar,   x2 = ln(V / V_ref),   x3 = w_b
 //! ```
 //!
-//! with `w` a climb rate (m/s) from the specific force alone, a leaky
+//! with `w` the climb rate (m/s): the autopilot's own (its navigation
+//! filter's: CTUN `CRt`, vehicle_local_position `vz`, LOCAL_POSITION_NED)
+//! where the block has it, else one from the specific force alone, a leaky
 //! integral of the blocks' vertical acceleration about the segment's mean
 //! specific force `f_ref` (which takes out the accelerometer's scale and
 //! the tilt's `1 / cos`):
@@ -18,9 +20,15 @@
 //! w_b = exp(-block_s / tau) w_(b-1) + (f_z,b - f_ref) block_s,   tau = CLIMB_TAU_S
 //! ```
 //!
-//! and `k` the inflow's loss of thrust per m/s of climb (momentum theory:
-//! `-V_c / (2 v_h)` at a fixed rotor speed, a few % per m/s on a small
-//! vehicle), prior `0 +- 0.05`.
+//! The integral leaks a sustained climb away within seconds and drifts
+//! with the accelerometer's bias; the measured rate does neither (on the
+//! simulator's climbs the track's z rms 0.46 against 1.45 with the
+//! integral, docs/thrust.md). `k` is the inflow's loss of thrust per m/s
+//! of climb (momentum theory: `-V_c / (2 v_h)` at a fixed rotor speed, a
+//! few % per m/s on a small vehicle), prior `0 +- 0.05`; linear in `w`
+//! because on the real flights a separate descent coefficient or a `|w|`
+//! term fits the residual no better (descents beyond 2 m/s, where it is
+//! not linear, are left out by [`super::phase`]).
 //!
 //! Each regime has its own intercept, so only the variation within a
 //! regime teaches `beta` and `p`. The two are learned from different time
@@ -76,7 +84,8 @@ pub struct Point {
     pub x1: f64,
     /// `ln(V / V_ref)`, 0 without a voltage.
     pub x2: f64,
-    /// The climb rate from the specific force, m/s.
+    /// The climb rate, m/s: measured where the block has one, else from
+    /// the specific force (module docs).
     pub x3: f64,
     /// `ln f_z`.
     pub z: f64,

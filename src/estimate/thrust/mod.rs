@@ -41,12 +41,14 @@
 //! - **Air density**: a factor of `T_max`, in `alpha`; it drifts slowly and
 //!   the change test compares the last seconds with the tens before.
 //! - **Inflow on climbs** (less thrust per command climbing, more
-//!   descending) and the vertical drag `d_z`: a term `k w` in a climb rate
-//!   `w` integrated from `f_z` ([`curve_fit`]); what is left is part of `e`,
-//!   which the change test's measured contrasts carry ([`contrast`]), and
-//!   the test decides only steps above `min_change` (10 %: a climb's or a
-//!   manoeuvre's excursion on the real flights, where the climb rate
-//!   integrated from `f_z` leaks away on a sustained climb).
+//!   descending) and the vertical drag `d_z`: a term `k w` in the
+//!   autopilot's measured climb rate `w` (else one integrated from `f_z`,
+//!   [`curve_fit`]); descents in the vortex-ring range and fast flight (a
+//!   large lateral specific force: the airspeed's inflow) are left out by
+//!   [`phase`]; what is left is part of `e`, which the change test's
+//!   measured contrasts carry ([`contrast`]), and the test decides only
+//!   steps above `min_change` (10 %: a manoeuvre's excursion on the real
+//!   flights, docs/thrust.md).
 //! - **Vibration aliasing**: block means; the residual scale is measured,
 //!   not assumed.
 //! - **Motor lag** (20 to 50 ms): thrust follows the command late; at
