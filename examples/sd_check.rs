@@ -124,7 +124,7 @@ fn components(k: &Kind, seed: u64) -> Vec<(f64, [f64; 6])> {
         if t.push(i as f64 * f.ts, &s) && t.publishable() {
             let r = t.ratios();
             let c = t.candidate(&r);
-            t.learn(&r, c.is_none_or(|c| c.stat < 9.0));
+            t.learn_from_scan(&r, c.as_ref());
         }
     }
     t.ratios()

@@ -106,8 +106,8 @@ impl ChangeDecider {
         now_s: f64,
     ) -> Option<Split> {
         let c = tracker.candidate(ratios);
-        // no sign of a change at three sd: the segment may teach its noise scale
-        tracker.learn(ratios, c.as_ref().is_none_or(|c| c.stat < CLEAN_STAT));
+        // no sign of a change at three sd: the segment may teach its noise scales
+        tracker.learn_from_scan(ratios, c.as_ref());
         let c = c?;
         self.pending = None;
         if c.stat <= tracker.threshold() {

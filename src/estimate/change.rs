@@ -61,6 +61,29 @@
 //! 14 s, was 10 s), and so did the test at 5 % (one +55 g flight of 20
 //! warned 3 s later).
 //!
+//! While the segment tracker has no scale of its own for the scan yet
+//! (the first 40 s after start-up: [`super::noise_scale`]), `v` rests on
+//! a scale measured on `nu` blocks, about `chi^2_nu / nu` times the true
+//! one, and `T` is then the square of a Student `t` with `nu` degrees of
+//! freedom, not chi-square with one: at 5.1 sd and `nu = 20` its tail is
+//! about 200 times the normal's. So such a scan reports the chi-square
+//! value of the same tail, by Wallace's approximation of `t`
+//!
+//! ```text
+//! T_known = z^2,     z = (8 nu + 1) / (8 nu + 3) sqrt(nu ln(1 + T / nu))
+//! ```
+//!
+//! (its normal tail is the exact Student tail or up to 11 % above it, the
+//! side of fewer alarms, for `nu` 10 to 40 and `T` up to 90; 4 % at `nu =
+//! 20` and `T = 57.5`: `a_measured_scale_maps_to_the_same_tail`), with
+//! `nu` the fewest over the fused axes (Welch-Satterthwaite's lies between
+//! the fewest and their sum: the fewest errs on the safe side). At `nu =
+//! 20` the default threshold 26.45 asks `T` of 57.5. Once the scan's own
+//! scale (on 40 blocks or more) is in, `v` is tested as known: the Student
+//! tail on every scale cost the +55 g detection badly (docs/results.md),
+//! and the scales on 40 blocks and more no longer lock the scan (the
+//! blocks' own scale above takes the rest).
+//!
 //! The scan tests many change times every second, and a segment is tested
 //! again every second: multiple testing. The threshold pays for it: it is
 //! set for a false-alarm *rate per flight hour* with the tail of the scan's
@@ -98,6 +121,9 @@ pub struct AxisBlocks<'a> {
     /// Test at the blocks' own scale about the two parts' ratios where it
     /// exceeds `var_floor` significantly (module docs).
     pub robust: bool,
+    /// The degrees of freedom of the scale in `var_floor`, if it is tested
+    /// as measured (module docs); None: as known.
+    pub scale_dof: Option<f64>,
 }
 
 /// Which change times are scanned.
@@ -311,6 +337,7 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
         pool(parts)
     };
     let any_robust = axes.iter().any(|a| a.robust);
+    let dof = axes.iter().filter_map(|a| a.scale_dof).reduce(f64::min);
     for j in lo..=hi_locate {
         let Some(mut pooled) = pooled_at(j, false, &mut scratch) else {
             continue;
@@ -322,7 +349,7 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
                 None => continue,
             }
         }
-        let stat = pooled.stat();
+        let stat = known_scale_stat(pooled.stat(), dof);
         if best_any.is_none_or(|b| stat > b.1) {
             best_any = Some((j, stat));
         }
@@ -349,6 +376,20 @@ pub fn scan(axes: &[AxisBlocks<'_>], cfg: &ScanConfig) -> Option<Candidate> {
     })
 }
 
+/// The chi-square value (one degree of freedom) of the tail that the
+/// square of a Student `t` with `dof` degrees of freedom has beyond `stat`,
+/// by Wallace's approximation (module docs); `stat` itself for a known
+/// scale (None).
+pub fn known_scale_stat(stat: f64, dof: Option<f64>) -> f64 {
+    match dof {
+        Some(nu) if nu > 0.0 && stat > 0.0 => {
+            let z = (8.0 * nu + 1.0) / (8.0 * nu + 3.0) * (nu * (stat / nu).ln_1p()).sqrt();
+            z * z
+        }
+        _ => stat,
+    }
+}
+
 /// The fitted constant of the tail, `C(W) = TAIL_C ln W`.
 const TAIL_C: f64 = 0.19;
 
@@ -359,22 +400,6 @@ pub fn alarm_rate_per_hour(stat: f64, cfg: &ScanConfig, block_s: f64) -> f64 {
     let phi = (-0.5 * b * b).exp() / (2.0 * std::f64::consts::PI).sqrt();
     let w = (cfg.window_blocks.saturating_sub(cfg.min_after) as f64).max(2.0);
     (3600.0 / block_s) * TAIL_C * w.ln() * b * phi
-}
-
-/// How many times more often the whole pipeline's scan crosses a
-/// threshold on unchanged simulated flights than the Gaussian scan of
-/// [`alarm_rate_per_hour`] says: 10 payload warnings in 400 h of the
-/// null-rate benchmark (two 200 h runs, paper and mismatch vehicles, one
-/// and two axes; docs/results.md) against 0.01 per hour configured. The
-/// statistic's tail is heavier than the model's (a ratio that truly
-/// wanders on the mismatch vehicle, the noise scale's lock), so the
-/// threshold is set for the configured rate divided by this.
-pub const MEASURED_EXCESS: f64 = 2.5;
-
-/// The pipeline's threshold for `per_hour` payload warnings per flight
-/// hour: the Gaussian scan's for that rate over [`MEASURED_EXCESS`].
-pub fn pipeline_threshold(per_hour: f64, cfg: &ScanConfig, block_s: f64) -> f64 {
-    threshold_for_rate(per_hour / MEASURED_EXCESS, cfg, block_s)
 }
 
 /// The statistic threshold for `per_hour` false alarms per flight hour of
@@ -430,6 +455,7 @@ pub fn null_alarm_rate(
             information: &i,
             var_floor: 1.0 / n as f64,
             robust: false,
+            scale_dof: None,
         };
         if let Some(c) = scan(&[axis], cfg)
             && c.stat > stat
@@ -472,6 +498,7 @@ mod tests {
             information: &i,
             var_floor: 1e-4 / n as f64,
             robust: false,
+            scale_dof: None,
         };
         let c = scan(&[axis], &cfg()).unwrap();
         assert_eq!(c.block, 40);
@@ -521,6 +548,7 @@ mod tests {
                 information: &i,
                 var_floor: v / n as f64,
                 robust,
+                scale_dof: None,
             };
             let right = scan(&[axis(1.0, false)], &cfg()).unwrap().stat;
             let small = scan(&[axis(0.1, false)], &cfg()).unwrap().stat;
@@ -555,11 +583,92 @@ mod tests {
             information: &i,
             var_floor: 1.0 / n as f64,
             robust,
+            scale_dof: None,
         };
         let plain = scan(&[axis(false)], &cfg()).unwrap();
         let robust = scan(&[axis(true)], &cfg()).unwrap();
         assert_eq!(plain.block, 50);
         assert_eq!(robust, plain);
+    }
+
+    /// `ln Gamma(x)` for `x > 0`: Stirling's series after shifting `x`
+    /// above 10 (error below 1e-12 there).
+    fn ln_gamma(mut x: f64) -> f64 {
+        let mut shift = 0.0;
+        while x < 10.0 {
+            shift -= x.ln();
+            x += 1.0;
+        }
+        let x2 = x * x;
+        shift + (x - 0.5) * x.ln() - x + 0.5 * (2.0 * std::f64::consts::PI).ln() + 1.0 / (12.0 * x)
+            - 1.0 / (360.0 * x * x2)
+            + 1.0 / (1260.0 * x2 * x2 * x)
+    }
+
+    /// `P(X > x)` for `X` of the density `f` on `[0, inf)` that integrates
+    /// to 1/2 there: 1/2 minus Simpson's rule over `[0, x]`.
+    fn upper_tail(f: impl Fn(f64) -> f64, x: f64) -> f64 {
+        let n = 200_000;
+        let h = x / n as f64;
+        let inner: f64 = (1..n)
+            .map(|k| if k % 2 == 1 { 4.0 } else { 2.0 } * f(k as f64 * h))
+            .sum();
+        0.5 - h / 3.0 * (f(0.0) + inner + f(x))
+    }
+
+    /// GIVEN a statistic `T = t^2` of a Student `t` with 10 to 40 degrees of
+    /// freedom WHEN mapped for a measured scale THEN the normal tail beyond
+    /// the mapped value's root is the exact Student tail beyond `t` or up
+    /// to 11 % more (Wallace's approximation errs on the side of fewer
+    /// alarms), and a known scale is left alone.
+    #[test]
+    fn a_measured_scale_maps_to_the_same_tail() {
+        for nu in [10.0, 20.0, 40.0] {
+            let c = (ln_gamma(0.5 * (nu + 1.0))
+                - ln_gamma(0.5 * nu)
+                - 0.5 * (nu * std::f64::consts::PI).ln())
+            .exp();
+            let student = |t: f64| c * (1.0 + t * t / nu).powf(-0.5 * (nu + 1.0));
+            let normal = |z: f64| (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt();
+            for stat in [16.0, 30.0, 57.5, 90.0] {
+                let known = known_scale_stat(stat, Some(nu));
+                let exact = upper_tail(student, stat.sqrt());
+                let mapped = upper_tail(normal, known.sqrt());
+                assert!(
+                    (0.995..1.11).contains(&(mapped / exact)),
+                    "nu {nu}, T {stat}: {known}, tails {mapped} against {exact}"
+                );
+                assert!(known < stat);
+            }
+        }
+        assert_eq!(known_scale_stat(30.0, None), 30.0);
+        let at_20 = known_scale_stat(57.5, Some(20.0));
+        assert!((at_20 - 26.45).abs() < 0.3, "{at_20}");
+    }
+
+    /// GIVEN unchanged blocks WHEN scanned with the scale as measured on
+    /// 20 blocks THEN the same split wins with the mapped statistic.
+    #[test]
+    fn a_measured_scale_keeps_the_split_and_maps_its_statistic() {
+        let n = 60;
+        for seed in 0..5 {
+            let (h, i) = null_blocks(n, seed);
+            let axis = |scale_dof| AxisBlocks {
+                a: 1.0,
+                influence: &h,
+                information: &i,
+                var_floor: 1.0 / n as f64,
+                robust: false,
+                scale_dof,
+            };
+            let known = scan(&[axis(None)], &cfg()).unwrap();
+            let measured = scan(&[axis(Some(20.0)), axis(Some(40.0))], &cfg()).unwrap();
+            let both = scan(&[axis(None), axis(None)], &cfg()).unwrap();
+            assert_eq!(measured.block, both.block);
+            assert_eq!(both.block, known.block);
+            let want = known_scale_stat(both.stat, Some(20.0));
+            assert!((measured.stat - want).abs() < 1e-9 * want.max(1.0));
+        }
     }
 
     #[test]
@@ -572,6 +681,7 @@ mod tests {
             information: &i,
             var_floor: 1.0,
             robust: false,
+            scale_dof: None,
         };
         assert!(scan(&[axis], &cfg()).is_none());
     }

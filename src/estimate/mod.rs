@@ -14,6 +14,7 @@ pub mod fuse;
 pub mod iv;
 pub mod ls;
 pub mod method_estimates;
+pub mod noise_scale;
 pub mod pooled_change;
 pub mod ratio;
 pub mod regression;

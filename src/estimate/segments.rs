@@ -13,8 +13,9 @@
 
 use super::axis_track::{AxisTrack, TrackConfig};
 use super::blocks::InstrumentModel;
-use super::change::{AxisBlocks, CLEAN_STAT, Candidate, ScanConfig, pipeline_threshold, scan};
+use super::change::{AxisBlocks, CLEAN_STAT, Candidate, ScanConfig, scan, threshold_for_rate};
 use super::fuse::Gaussian;
+use super::noise_scale::NoiseScale;
 use super::ratio::RatioEstimate;
 use super::segment_solve::RunRatio;
 use crate::error::{EstimateError, Result};
@@ -73,11 +74,12 @@ pub struct SegmentTracker {
     cfg: SegmentConfig,
     track: TrackConfig,
     axes: Vec<AxisTrack>,
-    kappa: Vec<Option<f64>>,
-    /// Scales measured on clean scans, waiting for [`KAPPA_DELAY`] more.
-    kappa_pending: VecDeque<Vec<Option<f64>>>,
-    /// The last [`KAPPA_DELAY`] scales that came due.
-    kappa_recent: VecDeque<Vec<Option<f64>>>,
+    /// The estimates' noise scale (first measured on [`KAPPA_BLOCKS`]).
+    kappa: NoiseScale,
+    /// The change scan's (first measured at the last refit's age:
+    /// [`super::noise_scale`]); until it is in, the scan tests with
+    /// [`Self::kappa`] as a measured scale.
+    scan_kappa: NoiseScale,
     last_a: Vec<Option<f64>>,
     scan: ScanConfig,
     threshold: f64,
@@ -129,16 +131,16 @@ impl SegmentTracker {
             min_before: MIN_BEFORE,
             robust_from: 0.0,
         };
-        let threshold = pipeline_threshold(cfg.false_alarms_per_hour, &scan, cfg.block_s);
+        let threshold = threshold_for_rate(cfg.false_alarms_per_hour, &scan, cfg.block_s);
         scan.robust_from = CLEAN_STAT.min(threshold);
+        let last_refit = track.refit_blocks.last().copied().unwrap_or(0);
         let tracks = (0..axes)
             .map(|_| AxisTrack::new(track.clone(), None, None))
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             axes: tracks,
-            kappa: vec![None; axes],
-            kappa_pending: VecDeque::new(),
-            kappa_recent: VecDeque::new(),
+            kappa: NoiseScale::new(axes, KAPPA_BLOCKS, KAPPA_BLOCKS, KAPPA_DELAY),
+            scan_kappa: NoiseScale::new(axes, last_refit, KAPPA_BLOCKS, KAPPA_DELAY),
             last_a: vec![None; axes],
             track,
             scan,
@@ -168,7 +170,8 @@ impl SegmentTracker {
             .collect();
         self.times.clear();
         self.times_first = 0;
-        self.kappa_pending.clear();
+        self.kappa.drop_pending();
+        self.scan_kappa.drop_pending();
         self.block = 0;
         self.in_block = 0;
         self.after_change = false;
@@ -269,58 +272,70 @@ impl SegmentTracker {
     /// flight is taken at once: without it there is no scan to say
     /// "clean" (a prior of the paper scenario's value instead let a
     /// mismatched vehicle raise 26 false warnings in 100 flights: too small
-    /// a scale never looks clean enough to be corrected).
+    /// a scale never looks clean enough to be corrected). `clean` judges
+    /// both scales alike (a caller that runs no scan); the pipeline's is
+    /// [`Self::learn_from_scan`].
     pub fn learn(&mut self, ratios: &[Option<RunRatio>], clean: bool) {
+        self.learn_each(ratios, clean, clean);
+    }
+
+    /// [`Self::learn`] after the scan `c` of these ratios: each scale
+    /// learns from scans at its own variance. The scan's scale from `c`
+    /// itself; the estimates' from a scan at their scale, as known (the
+    /// scan itself tests another one, or this one as measured). Judged by
+    /// the scan's scale instead, the estimates' took other values (a
+    /// scale on 40 blocks is often lower than the largest of those on 20
+    /// and more, so fewer scans were clean), and LAND NOW on +127 g came
+    /// at a median of 13.0 s over 60 flights, against 12.0 s with the
+    /// estimates' scale judged as before (docs/results.md).
+    pub fn learn_from_scan(&mut self, ratios: &[Option<RunRatio>], c: Option<&Candidate>) {
+        let clean = |c: Option<&Candidate>| c.is_none_or(|c| c.stat < CLEAN_STAT);
+        let scan_clean = clean(c);
+        let own = |i: usize| Some((self.kappa.largest_recent(i)?, None));
+        let same = (0..ratios.len()).all(|i| self.scan_scale(i) == own(i));
+        let estimates_clean = if same {
+            scan_clean
+        } else {
+            clean(self.candidate_at(ratios, own).as_ref())
+        };
+        self.learn_each(ratios, estimates_clean, scan_clean);
+    }
+
+    fn learn_each(&mut self, ratios: &[Option<RunRatio>], estimates_clean: bool, scan_clean: bool) {
         let n = self.blocks();
-        if !clean {
-            self.kappa_pending.clear();
-        }
-        let measured: Vec<Option<f64>> = ratios
+        let scales: Vec<Option<f64>> = ratios
             .iter()
             .map(|r| {
                 let r = r.as_ref()?;
-                (n >= KAPPA_BLOCKS && r.var_white > 0.0)
-                    .then(|| r.var_sandwich.max(r.var_empirical) / r.var_white)
+                (r.var_white > 0.0).then(|| r.var_sandwich.max(r.var_empirical) / r.var_white)
             })
             .collect();
         for (i, r) in ratios.iter().enumerate() {
             if let Some(r) = r {
                 self.last_a[i] = Some(r.a);
             }
-            if self.kappa[i].is_none() && measured[i].is_some() {
-                self.kappa[i] = measured[i];
-            }
         }
-        if clean {
-            self.kappa_pending.push_back(measured);
-        }
-        if self.kappa_pending.len() > KAPPA_DELAY {
-            let due = self.kappa_pending.pop_front().unwrap_or_default();
-            for (k, m) in self.kappa.iter_mut().zip(&due) {
-                if m.is_some() {
-                    *k = *m;
-                }
-            }
-            self.kappa_recent.push_back(due);
-            if self.kappa_recent.len() > KAPPA_DELAY {
-                self.kappa_recent.pop_front();
-            }
-        }
+        self.kappa.learn(&scales, n, estimates_clean);
+        self.scan_kappa.learn(&scales, n, scan_clean);
     }
 
-    /// The noise scale the scan tests with: the largest of the last scales
-    /// that came due. (A scale too small is replaced, split by split, by
-    /// the blocks' own median scale: [`super::change`]'s module docs.) The empirical variance's own scatter (about a third
-    /// at 100 blocks) must not set the scan's variance at a low point: a
-    /// 6-sd false change on a 10-minute flight came from a scale at half
-    /// the segment's stated variance. (The estimates themselves use the
-    /// latest scale: with the largest, LAND NOW came 3 s later.)
-    fn scan_kappa(&self, i: usize) -> Option<f64> {
-        self.kappa_recent
-            .iter()
-            .filter_map(|m| m[i])
-            .chain(self.kappa[i])
-            .reduce(f64::max)
+    /// The noise scale the scan tests axis `i` with, and its degrees of
+    /// freedom if it is to be tested as measured: the largest of the scan's
+    /// last scales that came due (the empirical variance's own scatter,
+    /// about a third at 100 blocks, must not set the scan's variance at a
+    /// low point: a 6-sd false change on a 10-minute flight came from a
+    /// scale at half the segment's stated variance; a scale too small is
+    /// also replaced, split by split, by the blocks' own median scale:
+    /// [`super::change`]'s module docs). Before the scan's first scale is
+    /// in, the estimates' largest, measured on at least [`KAPPA_BLOCKS`]
+    /// blocks: so many degrees of freedom, the fewest it can rest on. (The
+    /// estimates themselves use the latest scale: with the largest, LAND
+    /// NOW came 3 s later.)
+    fn scan_scale(&self, i: usize) -> Option<(f64, Option<f64>)> {
+        match self.scan_kappa.largest_recent(i) {
+            Some(k) => Some((k, None)),
+            None => Some((self.kappa.largest_recent(i)?, Some(KAPPA_BLOCKS as f64))),
+        }
     }
 
     /// Axis `i` over blocks `lo..hi` of the segment (None: no estimate).
@@ -330,24 +345,36 @@ impl SegmentTracker {
         if n != self.blocks() || hi > n || hi < lo + MIN_AFTER {
             return None;
         }
-        track.ratio(lo, hi, self.kappa[i]).ok()
+        track.ratio(lo, hi, self.kappa.latest(i)).ok()
     }
 
     /// The most likely change in the current segment, given its ratios;
     /// `parts` of the answer are per axis of `ratios`. No scan before the
     /// noise scale is known on every axis with a ratio.
     pub fn candidate(&self, ratios: &[Option<RunRatio>]) -> Option<Candidate> {
+        self.candidate_at(ratios, |i| self.scan_scale(i))
+    }
+
+    /// [`Self::candidate`] with the noise scale (and its degrees of
+    /// freedom, if measured) of each axis from `scale`.
+    fn candidate_at(
+        &self,
+        ratios: &[Option<RunRatio>],
+        scale: impl Fn(usize) -> Option<(f64, Option<f64>)>,
+    ) -> Option<Candidate> {
         let present: Vec<usize> = (0..ratios.len()).filter(|i| ratios[*i].is_some()).collect();
         let axes: Vec<AxisBlocks<'_>> = present
             .iter()
             .map(|i| {
                 let r = ratios[*i].as_ref()?;
+                let (kappa, scale_dof) = scale(*i)?;
                 Some(AxisBlocks {
                     a: r.a,
                     influence: &r.influence,
                     information: &r.information,
-                    var_floor: r.var_white * self.scan_kappa(*i)?,
+                    var_floor: r.var_white * kappa,
                     robust: true,
+                    scale_dof,
                 })
             })
             .collect::<Option<Vec<_>>>()?;
@@ -371,7 +398,8 @@ impl SegmentTracker {
             track.restart_at(block, *a)?;
         }
         self.after_change = true;
-        self.kappa_pending.clear();
+        self.kappa.drop_pending();
+        self.scan_kappa.drop_pending();
         Ok(())
     }
 
@@ -379,15 +407,17 @@ impl SegmentTracker {
     pub fn other_methods(&self) -> Vec<OtherMethods> {
         self.axes
             .iter()
-            .zip(&self.kappa)
-            .map(|(t, k)| {
+            .enumerate()
+            .map(|(i, t)| {
                 let enough = t.blocks().len() >= 2;
                 OtherMethods {
                     ls: enough
                         .then(|| t.ls_ratio().ok())
                         .flatten()
                         .map(|(a, var)| Gaussian::new(a, var)),
-                    paper: enough.then(|| t.paper_ratio(*k).ok()).flatten(),
+                    paper: enough
+                        .then(|| t.paper_ratio(self.kappa.latest(i)).ok())
+                        .flatten(),
                 }
             })
             .collect()
