@@ -188,10 +188,16 @@ def pooled(massest, path, s, tmp, env):
     """Each segment replayed alone (--from/--to its span), the ratios of an
     axis pooled by inverse variance: a = sum(a_i / s_i^2) / sum(1 / s_i^2),
     sd = sum(1 / s_i^2)^-1/2, chi2 = sum((a_i - a)^2 / s_i^2) on n - 1
-    degrees of freedom."""
+    degrees of freedom. Each replay starts 9 samples before its segment:
+    a replay spends its first 8 samples measuring the IMU rate, and one
+    started at the segment's own start put its blocks 8 samples later on
+    a shifted grid and lost the segment's last block (docs: "Where the
+    seconds go after a split")."""
     per = {axis: [] for axis in AXES}
+    lead = 9.0 / s["imu_rate_hz"] if s.get("imu_rate_hz") else 0.0
     for seg in s["segments"]:
-        extra = ["--from", f"{seg['t_start_s'] - 0.001:.3f}", "--to", f"{seg['t_end_s'] + 0.001:.3f}"]
+        start = seg["t_start_s"] - lead - 0.001
+        extra = (["--from", f"{start:.3f}"] if start > 0 else []) + ["--to", f"{seg['t_end_s'] + 0.001:.3f}"]
         r = headline(replay(massest, path, tmp, extra, env=env)).get("ratio", {})
         for axis, v in r.items():
             per[axis].append(v)
