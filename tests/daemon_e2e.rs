@@ -624,6 +624,10 @@ async fn thrust_channel_streams_reach_the_estimator_and_their_loss_is_said() {
     assert!((3000..3600).contains(&motors), "{thr}");
     assert!(thr["params"].as_u64().unwrap() >= 16, "{thr}");
     assert!(thr["battery_records"].as_u64().unwrap() > 0, "{thr}");
+    // the climb rate streamed beside them (LOCAL_POSITION_NED) reaches
+    // the thrust channel's samples
+    assert!(thr["climb_records"].as_u64().unwrap() > 0, "{thr}");
+    assert!(thr["climb_samples"].as_u64().unwrap() > 0, "{thr}");
     assert_eq!(v["last_change"]["channel"], "thrust", "{v}");
 
     // the motor outputs stop, the IMU continues

@@ -24,6 +24,11 @@ pub struct ThrustChannelStatus {
     pub demand_records: u64,
     /// Battery records (SYS_STATUS, BATTERY_STATUS) used.
     pub battery_records: u64,
+    /// Climb-rate records (LOCAL_POSITION_NED, VFR_HUD) used: the thrust
+    /// channel's inflow term, the integral of the specific force without.
+    pub climb_records: u64,
+    /// Vertical samples that carried a fresh climb rate.
+    pub climb_samples: u64,
     /// Thrust parameters read: PARAM_VALUEs of the curve's and the motors'
     /// parameters, and the heartbeats' vehicle type (the motor count).
     pub params: u64,
@@ -68,6 +73,8 @@ impl ThrustWatch {
         s.motor_records = c.motor_records;
         s.demand_records = c.demand_records;
         s.battery_records = c.battery_records;
+        s.climb_records = c.climb_records;
+        s.climb_samples = c.climb_samples;
         s.params = c.params;
         let commands = c.motor_records + c.demand_records;
         if commands != self.commands {
