@@ -13,21 +13,28 @@ use massest::sim::{PayloadStep, simulate};
 mod support;
 use support::thrust_sim::{MASS, scenario};
 
+/// A driver that flew simulated flight `seed` as a calibration flight at
+/// the known mass (to its disarm when `until_disarmed`).
+fn calibration_flight(seed: u64, until_disarmed: bool) -> Driver {
+    let mut d = Driver::new(settings::driver(&settings::defaults()), None);
+    d.feed(Input::Control(Control::CalibrationStart {
+        mass_kg: MASS,
+        until_disarmed,
+    }))
+    .for_each(drop);
+    for s in simulate(&scenario(seed)).samples() {
+        d.feed(Input::Sample(s)).for_each(drop);
+    }
+    d
+}
+
 /// GIVEN a calibration flight announced to the driver WHEN flown to its
 /// disarm THEN the calibration it gives carries the thrust channel's (one
 /// flight, at the known mass, the prior's between-flight variance), the
 /// file keeps it, and a file without it still loads.
 #[test]
 fn a_calibration_flight_captures_the_thrust_calibration_and_the_file_keeps_it() {
-    let mut d = Driver::new(settings::driver(&settings::defaults()), None);
-    d.feed(Input::Control(Control::CalibrationStart {
-        mass_kg: MASS,
-        until_disarmed: true,
-    }))
-    .for_each(drop);
-    for s in simulate(&scenario(41)).samples() {
-        d.feed(Input::Sample(s)).for_each(drop);
-    }
+    let mut d = calibration_flight(41, true);
     let cal = d
         .feed(Input::Control(Control::Disarmed { unix_s: 7 }))
         .find_map(|e| match e {
@@ -71,15 +78,7 @@ fn a_calibration_flight_captures_the_thrust_calibration_and_the_file_keeps_it() 
 /// channel alone, with a larger sd (measured 7.8 g against 6.1 g).
 #[test]
 fn the_thrust_calibration_makes_the_mass_before_a_payload_absolute() {
-    let mut d = Driver::new(settings::driver(&settings::defaults()), None);
-    d.feed(Input::Control(Control::CalibrationStart {
-        mass_kg: MASS,
-        until_disarmed: false,
-    }))
-    .for_each(drop);
-    for s in simulate(&scenario(42)).samples() {
-        d.feed(Input::Sample(s)).for_each(drop);
-    }
+    let mut d = calibration_flight(42, false);
     let cap = d.take_capture().unwrap();
     let ccfg = settings::calibrate(&settings::defaults(), None);
     let with =

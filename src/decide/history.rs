@@ -110,13 +110,10 @@ impl History {
     /// compare with, the ended flight's methods); the current segment
     /// stays this one's.
     pub fn continue_from(&mut self, old: History) {
-        self.segments = old.segments;
-        self.changes = old.changes;
-        self.compare_with = old.compare_with;
-        self.ended_flight = old.ended_flight;
-        self.span_start = old.span_start;
-        self.changes_start = old.changes_start;
-        self.span_pending = old.span_pending;
+        *self = History {
+            current: self.current.take(),
+            ..old
+        };
     }
 
     /// Per axis, the ratio pooled over the span since take-off or the
