@@ -303,11 +303,12 @@ impl SegmentTracker {
 
     fn learn_each(&mut self, ratios: &[Option<RunRatio>], estimates_clean: bool, scan_clean: bool) {
         let n = self.blocks();
-        let scales: Vec<Option<f64>> = ratios
+        let scales: Vec<Option<(f64, f64)>> = ratios
             .iter()
             .map(|r| {
                 let r = r.as_ref()?;
-                (r.var_white > 0.0).then(|| r.var_sandwich.max(r.var_empirical) / r.var_white)
+                (r.var_white > 0.0)
+                    .then(|| (r.var_sandwich.max(r.var_empirical) / r.var_white, r.a))
             })
             .collect();
         for (i, r) in ratios.iter().enumerate() {
@@ -339,13 +340,28 @@ impl SegmentTracker {
     }
 
     /// Axis `i` over blocks `lo..hi` of the segment (None: no estimate).
+    /// After a split the model-based variance takes the scale carried over
+    /// in proportion to the run's ratio ([`NoiseScale::latest_at`]): the
+    /// solve is made with the scale as measured (the scale of eq. 10's
+    /// weight does not move the ratio), its model-based variance and the
+    /// stated largest then rescaled.
     pub fn ratio_between(&self, i: usize, lo: usize, hi: usize) -> Option<RunRatio> {
         let track = &self.axes[i];
         let n = track.blocks().len();
         if n != self.blocks() || hi > n || hi < lo + MIN_AFTER {
             return None;
         }
-        track.ratio(lo, hi, self.kappa.latest(i)).ok()
+        let kappa = self.kappa.latest(i);
+        let mut r = track.ratio(lo, hi, kappa).ok()?;
+        if let (Some(k), Some(carried)) = (kappa, self.kappa.latest_at(i, r.a))
+            && carried != k
+        {
+            let model = carried * r.var_white;
+            r.var_model = Some(model);
+            r.cov_psi *= carried / k;
+            r.var = r.var_sandwich.max(r.var_empirical).max(model);
+        }
+        Some(r)
     }
 
     /// The most likely change in the current segment, given its ratios;
@@ -398,7 +414,7 @@ impl SegmentTracker {
             track.restart_at(block, *a)?;
         }
         self.after_change = true;
-        self.kappa.drop_pending();
+        self.kappa.carry_over();
         self.scan_kappa.drop_pending();
         Ok(())
     }
