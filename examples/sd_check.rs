@@ -16,6 +16,16 @@
 //! the mismatch vehicle, with a law fitted per flight on two fresh flights
 //! at 0.455 and 0.582 kg (its truth is the mass, not a ratio the model
 //! cannot represent). A test tool, not part of the shipped binary.
+//!
+//! `--after-change`: instead, paper-scenario flights (roll, 90 s) with
+//! +127 g at 45 s, the segment tracker and the change decider driven as
+//! the pipeline drives them, and after the split the ratio LAND NOW
+//! decides on (the segment without its first block) at 9 to 20 blocks
+//! against the true post-change ratio: the rms of `z` with the stated
+//! variance, the model-based one and the white-noise one (whose mean
+//! square is the noise scale that would be honest there). Flights whose
+//! change is placed before the true time are left out (their segment
+//! holds pre-change data).
 
 // shared with null_rate, which reads the changes this one only counts
 #[allow(dead_code)]
@@ -24,9 +34,11 @@ mod flights;
 
 use clap::Parser;
 use flights::{FlightResult, Kind, fly};
+use massest::decide::change_decider::ChangeDecider;
+use massest::decide::mass_map::MassMap;
 use massest::estimate::segments::SegmentTracker;
 use massest::sample::{AxisSample, AxisSeries};
-use massest::sim::simulate;
+use massest::sim::{PayloadStep, simulate};
 use rayon::prelude::*;
 
 /// The sd check.
@@ -47,6 +59,9 @@ struct Args {
     /// ratio, truth and variances as CSV lines to this file.
     #[arg(long)]
     dump: Option<std::path::PathBuf>,
+    /// Only the post-change check of the module docs, on this many flights.
+    #[arg(long)]
+    after_change: Option<u64>,
 }
 
 const KINDS: [Kind; 6] = [
@@ -175,9 +190,78 @@ fn print_components(k: &Kind, args: &Args, dump: &mut Option<std::fs::File>) {
     }
 }
 
+/// Per block count 9 to 20 after a +127 g change: `(z stated, z model,
+/// z white)` of the ratio LAND NOW decides on (module docs).
+fn after_change(seed: u64) -> Vec<(usize, [f64; 3])> {
+    let k = Kind::new("paper roll 90 s, +127 g", 0.455, 90.0, false, false);
+    let mut sc = k.scenario(k.mass, k.seconds, seed);
+    sc.payload = Some(PayloadStep {
+        at_s: 45.0,
+        kg: 0.127,
+    });
+    let truth = sc.ratio_for(k.mass + 0.127);
+    let f = simulate(&sc);
+    let cfg = flights::config();
+    let mut t = SegmentTracker::new(cfg.segments(f.ts), 1).expect("a tracker");
+    let mut decider = ChangeDecider::new(&cfg, 1);
+    let masses = MassMap::new(Some(k.exact_laws()), 1).expect("a law");
+    let mut out = Vec::new();
+    for i in 0..f.roll.len() {
+        let s = AxisSample {
+            gyro: f.roll.gyro[i],
+            accel: f.roll.accel[i],
+            reference: f.roll.reference[i],
+        };
+        let now = i as f64 * f.ts;
+        if !t.push(now, &[s]) || !t.publishable() {
+            continue;
+        }
+        let r = t.ratios();
+        decider.scan(&mut t, &r, &masses, now);
+        let n = t.blocks();
+        let late = t.block_start_s(0).is_some_and(|s| s >= 45.0 - 1e-6);
+        if !(t.after_change() && late && (9..=20).contains(&n)) {
+            continue;
+        }
+        if let Some(r) = t.ratio_between(0, 1, n) {
+            let z = |var: f64| (r.a - truth) / var.sqrt();
+            let model = r.var_model.unwrap_or(f64::NAN);
+            out.push((n, [z(r.var), z(model), z(r.var_white)]));
+        }
+    }
+    out
+}
+
+fn print_after_change(flights: u64, seed: u64) {
+    let per: Vec<(usize, [f64; 3])> = (0..flights)
+        .into_par_iter()
+        .flat_map_iter(|i| after_change(seed + i))
+        .collect();
+    println!("blocks  decisions  rms z: stated  model  white");
+    for n in 9..=20 {
+        let z: Vec<&[f64; 3]> = per.iter().filter(|p| p.0 == n).map(|p| &p.1).collect();
+        let rms = |j: usize| {
+            let v: Vec<f64> = z.iter().map(|z| z[j]).filter(|x| x.is_finite()).collect();
+            (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+        };
+        println!(
+            "{n:>6} {:>10} {:>14.2} {:>6.2} {:>6.2}",
+            z.len(),
+            rms(0),
+            rms(1),
+            rms(2)
+        );
+    }
+}
+
 fn main() {
     let args = Args::parse();
     let started = std::time::Instant::now();
+    if let Some(n) = args.after_change {
+        print_after_change(n, args.seed);
+        println!("{:.1} s", started.elapsed().as_secs_f64());
+        return;
+    }
     let mut dump = args
         .dump
         .as_ref()
