@@ -242,25 +242,41 @@ def sources_table(massest, data, tmp):
 
 
 def default_against_auto(massest, data, tmp):
-    """The summary's best axis on every log with the default reference and
-    with `auto`, and the halves of each under `auto`."""
+    """The summary's best axis on every log with the default reference,
+    with `auto`, and with `auto` and the instrument model refitted once
+    more (`estimator.instrument_refits` 4); the halves of each `auto`
+    setting, and the alerts of all three."""
     rows = [
-        "| file | default: the summary's best axis | `auto`: the summary's best axis | `auto`: since the last change, across flights |",
-        "| --- | --- | --- | --- |",
+        "| file | default: the summary's best axis | `auto`: the summary's best axis | `auto`: since the last change, across flights | `auto`, 4 instrument refits: the summary's best axis | `auto`, 4 refits: since the last change |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     env = {"MASSEST__INPUT__REFERENCE_SOURCE": "auto"}
-    zs = []
+    env4 = {**env, "MASSEST__ESTIMATOR__INSTRUMENT_REFITS": "4"}
+    zs, zs4, alerts = [], [], 0
     for name in sorted(os.listdir(data)):
         if name == "README.md":
             continue
         path = os.path.join(data, name)
         d = replay(massest, path, tmp)
         s = replay(massest, path, tmp, env=env)
-        rows.append(f"| `{name}` | {best(pooled_ratio(d))} | {best(pooled_ratio(s))} | {best(pooled_ratio(s, 'since_change'))} |")
-        if pooled_ratio(s) and s["segments"]:
-            _, a, b = halves(massest, path, s, tmp, env)
-            zs += [(a[k][0] - b[k][0]) / (a[k][1] ** 2 + b[k][1] ** 2) ** 0.5 for k in a if k in b]
-    rows += ["", "Under `auto`: " + rms_line(zs)]
+        s4 = replay(massest, path, tmp, env=env4)
+        alerts += sum(len(x.get("alerts") or []) for x in (d, s, s4))
+        rows.append(
+            f"| `{name}` | {best(pooled_ratio(d))} | {best(pooled_ratio(s))} | {best(pooled_ratio(s, 'since_change'))} "
+            f"| {best(pooled_ratio(s4))} | {best(pooled_ratio(s4, 'since_change'))} |"
+        )
+        for summary, e, out in ((s, env, zs), (s4, env4, zs4)):
+            if pooled_ratio(summary) and summary["segments"]:
+                _, a, b = halves(massest, path, summary, tmp, e)
+                out += [(a[k][0] - b[k][0]) / (a[k][1] ** 2 + b[k][1] ** 2) ** 0.5 for k in a if k in b]
+    rows += [
+        "",
+        "Under `auto`: " + rms_line(zs),
+        "",
+        "Under `auto` with 4 instrument refits: " + rms_line(zs4),
+        "",
+        f"Alerts over the three settings and sixteen logs: {alerts}.",
+    ]
     return rows
 
 

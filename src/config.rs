@@ -335,6 +335,9 @@ pub struct EstimatorConfig {
     pub max_segment_s: f64,
     /// s.
     pub hac_s: f64,
+    /// refits: how many times a segment's instrument model is refitted,
+    /// at `min_segment_s` x 1, 2, 4, ... of segment age.
+    pub instrument_refits: u32,
     /// The thrust channel beside the drag channel where the vehicle
     /// streams motor outputs (off by default: docs/thrust.md).
     pub thrust_channel: bool,

@@ -42,6 +42,7 @@ pub fn pipeline(cfg: &Config) -> PipelineConfig {
         solve_every_s: e.solve_every_s,
         max_segment_s: e.max_segment_s,
         hac_s: e.hac_s,
+        instrument_refits: e.instrument_refits as usize,
         false_alarms_per_hour: cfg.alerts.false_alarms_per_hour,
         // without a calibration there are no masses: the step relative to
         // the reference mass is the smallest change of the ratio reported

@@ -232,8 +232,14 @@ fn ratios(s: &Summary) -> BTreeMap<String, [f64; 2]> {
 
 /// The replay settings with `input.reference_source` set to `source`.
 fn with_reference(source: ReferenceSource) -> ReplayConfig {
+    with_reference_refits(source, settings::defaults().estimator.instrument_refits)
+}
+
+/// [`with_reference`] with `estimator.instrument_refits` set to `refits`.
+fn with_reference_refits(source: ReferenceSource, refits: u32) -> ReplayConfig {
     let mut d = settings::defaults();
     d.input.reference_source = source;
+    d.estimator.instrument_refits = refits;
     settings::replay(&d)
 }
 
@@ -274,22 +280,57 @@ fn halves_z(cfg: &ReplayConfig) -> Vec<(String, f64)> {
 /// ratios agree within 3 combined sd, with the default reference and with
 /// `auto` (a flight-mode change splits the segment, the span pools them):
 /// the sd holds on real data. The rms of the z is printed (docs/real-flights.md).
+/// Also under `auto` with `estimator.instrument_refits = 4` (the instrument
+/// model refitted at 80 s too: docs/real-flights.md).
 #[test]
 fn the_two_halves_of_every_estimated_real_flight_agree_within_3_sd() {
-    for source in [ReferenceSource::RcChannels, ReferenceSource::Auto] {
-        let z = halves_z(&with_reference(source));
+    let settings = [
+        (ReferenceSource::RcChannels, 3),
+        (ReferenceSource::Auto, 3),
+        (ReferenceSource::Auto, 4),
+    ];
+    for (source, refits) in settings {
+        let z = halves_z(&with_reference_refits(source, refits));
         let rms = (z.iter().map(|(_, z)| z * z).sum::<f64>() / z.len() as f64).sqrt();
-        println!("{source:?}: {} pairs, rms z {rms:.2}", z.len());
+        println!(
+            "{source:?}, {refits} refits: {} pairs, rms z {rms:.2}",
+            z.len()
+        );
         for (what, z) in &z {
             println!("  {what}: {z:+.2} sd");
-            assert!(z.abs() <= 3.0, "{source:?} {what}: {z:+.2} sd");
+            assert!(
+                z.abs() <= 3.0,
+                "{source:?} {refits} refits {what}: {z:+.2} sd"
+            );
         }
         assert!(
             z.len() >= 10,
-            "{source:?}: {} pairs of halves compared",
+            "{source:?} {refits} refits: {} pairs of halves compared",
             z.len()
         );
     }
+}
+
+/// GIVEN quiver 130 (a 3.4 s POSHOLD take-off, then a 111 s AUTO mission)
+/// under `auto` WHEN its segment's instrument model is also refitted at 80 s
+/// (`estimator.instrument_refits` 4; the last refit is at 40 s with 3) THEN
+/// the pitch's pooled sd is less than half of the one with 3 refits, the
+/// two ratios agree within that larger sd, and neither raises an alert: a
+/// model fitted on the mission's first 40 s is a poor one for the rest.
+#[test]
+fn a_later_instrument_refit_sharpens_a_long_autonomous_flight() {
+    let name = "quiver-pt1_f006_00000130.BIN";
+    let three = run(name, &with_reference_refits(ReferenceSource::Auto, 3), None);
+    let four = run(name, &with_reference_refits(ReferenceSource::Auto, 4), None);
+    no_alert(&three, "3 refits");
+    no_alert(&four, "4 refits");
+    let [a3, s3] = ratios(&three)["pitch"];
+    let [a4, s4] = ratios(&four)["pitch"];
+    assert!(s4 < 0.5 * s3, "pitch sd {s4} (4 refits) against {s3} (3)");
+    assert!(
+        (a4 - a3).abs() < s3,
+        "pitch {a4} +- {s4} against {a3} +- {s3}"
+    );
 }
 
 /// GIVEN a flight cut into segments by its flight modes (erle-pxf 103 under

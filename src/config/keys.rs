@@ -149,7 +149,7 @@ use End::{Closed, Open};
 /// Every numeric key, in an order where each rule's limit reads only keys
 /// before the key it bounds (so a valid configuration can be drawn key by
 /// key).
-pub static KEYS: [Key; 37] = [
+pub static KEYS: [Key; 38] = [
     key!(int daemon.component_id, "id", Closed(1.0), Closed(255.0)),
     key!(real daemon.no_imu_s, "s", Closed(0.5), Closed(60.0)),
     key!(real daemon.link_timeout_s, "s", Closed(1.0), Closed(60.0)),
@@ -185,6 +185,7 @@ pub static KEYS: [Key; 37] = [
     key!(real estimator.window_s, "s", Closed(10.0), Closed(300.0)),
     key!(real estimator.max_segment_s, "s", Closed(30.0), Closed(3600.0)),
     key!(real estimator.hac_s, "s", Closed(0.0), Closed(60.0)),
+    key!(int estimator.instrument_refits, "refits", Closed(1.0), Closed(8.0)),
     key!(real estimator.drag_exponent, "dimensionless", Closed(GAMMA_MIN), Open(GAMMA_END)),
     key!(real estimator.ekf_q_a, "1/s^2 per sample", Closed(0.0), Closed(1e-2)),
 ];

@@ -21,6 +21,9 @@ pub struct PipelineConfig {
     pub max_segment_s: f64,
     /// Correlation time between blocks allowed for in the stated sd, s.
     pub hac_s: f64,
+    /// Refits of a segment's instrument model (at `min_window_s` x 1, 2,
+    /// 4, ...).
+    pub instrument_refits: usize,
     /// Payload warnings per flight hour allowed on an unchanged vehicle.
     pub false_alarms_per_hour: f64,
     /// Smallest relative change of the ratio that splits a segment when
@@ -77,6 +80,7 @@ impl PipelineConfig {
             min_segment_s: self.min_window_s,
             max_segment_s: self.max_segment_s,
             hac_s: self.hac_s,
+            instrument_refits: self.instrument_refits,
             false_alarms_per_hour: self.false_alarms_per_hour,
             basis_time_constants_s: self.iv.basis_time_constants_s.clone(),
             clip_tau_s: self.iv.prefilter.clip_tau_s(),

@@ -46,6 +46,11 @@ pub struct SegmentConfig {
     pub max_segment_s: f64,
     /// Correlation time allowed for between blocks in the empirical variance, s.
     pub hac_s: f64,
+    /// Refits of the instrument model, at segment ages `min_segment_s` x
+    /// 1, 2, 4, ... (those within `max_segment_s`; at least one): on a
+    /// long autonomous flight the first 40 s of navigation targets can
+    /// make a poor model for the rest (docs/real-flights.md).
+    pub instrument_refits: usize,
     /// Payload warnings per flight hour on an unchanged vehicle.
     pub false_alarms_per_hour: f64,
     /// Time constants of the reference-model basis, s.
@@ -109,7 +114,13 @@ impl SegmentTracker {
         }
         let block_len = (cfg.block_s / cfg.ts).round() as usize;
         let first_refit = (cfg.min_segment_s / cfg.block_s).round() as usize;
-        let refit_blocks: Vec<usize> = (0..3).map(|k| first_refit << k).collect();
+        let max_blocks = (cfg.max_segment_s / cfg.block_s).round() as usize;
+        let refit_blocks: Vec<usize> = (0..cfg.instrument_refits.clamp(1, 16))
+            .map(|k| first_refit << k)
+            .enumerate()
+            .filter(|&(k, age)| k == 0 || age <= max_blocks)
+            .map(|(_, age)| age)
+            .collect();
         // samples are kept for the last refresh and for a restart at the oldest
         // candidate change time
         let last_refit_s = *refit_blocks.last().unwrap_or(&0) as f64 * cfg.block_s;
@@ -118,7 +129,7 @@ impl SegmentTracker {
             ts: cfg.ts,
             block_len,
             raw_keep: (keep_s / cfg.ts).ceil() as usize,
-            max_blocks: (cfg.max_segment_s / cfg.block_s).round() as usize,
+            max_blocks,
             refit_blocks,
             basis_time_constants_s: cfg.basis_time_constants_s.clone(),
             clip_tau_s: cfg.clip_tau_s,
@@ -437,6 +448,7 @@ pub fn estimate_view(view: &AxisView<'_>, ts: f64) -> Result<RatioEstimate> {
         min_segment_s: 10.0,
         max_segment_s: 3600.0,
         hac_s: 10.0,
+        instrument_refits: 3,
         false_alarms_per_hour: 0.01,
         basis_time_constants_s: defaults.basis_time_constants_s,
         clip_tau_s: 0.5,
