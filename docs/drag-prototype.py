@@ -212,6 +212,7 @@ def main():
     ap.add_argument("--w", type=float, default=2.0, help="SVF bandwidth, rad/s")
     ap.add_argument("--drop-s", type=float, default=2.0, help="s dropped after a reset")
     ap.add_argument("--oe-block-s", type=float, default=8.0)
+    ap.add_argument("--jk-block-s", type=float, default=5.0, help="jackknife block of the SVF IV, s")
     a = ap.parse_args()
     print("| log, axis, method (instruments) | a +- sd (1/s) | rel. sd | first half | second half | halves differ by |")
     print("| --- | --- | --- | --- | --- | --- |")
@@ -225,9 +226,9 @@ def main():
             for axis, axis_name in (("r", "roll"), ("p", "pitch")):
                 model = SvfIv(runs, axis, a.w, a.drop_s)
                 for fams in (("rcin",), ("att",), ("ntun",), ("rcin", "ntun"), FAMILIES):
-                    est = model.estimate(fams)
-                    h1 = model.estimate(fams, mask=model.t < mid)
-                    h2 = model.estimate(fams, mask=model.t >= mid)
+                    est = model.estimate(fams, a.jk_block_s)
+                    h1 = model.estimate(fams, a.jk_block_s, mask=model.t < mid)
+                    h2 = model.estimate(fams, a.jk_block_s, mask=model.t >= mid)
                     print(line(f"`{name}` {axis_name}, SVF IV ({' + '.join(fams)})", *est, h1, h2))
                 d = runs["rcin"]
                 est = output_error(d, axis, a.oe_block_s)

@@ -31,6 +31,9 @@ use std::collections::VecDeque;
 const DECIMATE: u64 = 2;
 /// Blocks between fresh sums of the running total.
 const RESUM: usize = 64;
+/// Refits that always replace the instrument model (the default schedule's
+/// three); a later one must not weaken the instruments.
+const ALWAYS_KEPT_REFITS: usize = 3;
 
 /// Settings of one axis track.
 #[derive(Debug, Clone, PartialEq)]
@@ -211,19 +214,51 @@ impl AxisTrack {
     /// and the segment's blocks recomputed with it from the kept samples
     /// (the refresh: instruments fitted on 10 s of data are poor ones, and
     /// blocks left with them cost 40 % in RMSE on the paper scenario).
+    ///
+    /// A refit after the first [`ALWAYS_KEPT_REFITS`] (more refits than
+    /// the default, `estimator.instrument_refits`) is kept only where it
+    /// does not weaken the instruments: the segment's white-noise variance
+    /// of the ratio with the new model is no larger than with the old one.
+    /// On real flights a later refit sharpened some axes by a factor 3 to
+    /// 10 and blunted others by 4 (docs/real-flights.md).
     fn refit_if_due(&mut self) {
         let age = self.age_blocks_with_open();
-        if !self.cfg.refit_blocks.contains(&age) {
+        let Some(index) = self.cfg.refit_blocks.iter().position(|&b| b == age) else {
             return;
-        }
+        };
         let Ok(model) = self.gram.fit() else {
             return;
+        };
+        let before = if index >= ALWAYS_KEPT_REFITS {
+            match self.white_var() {
+                Some(v) => Some(v),
+                // no solve with the old model: keep it
+                None => return,
+            }
+        } else {
+            None
         };
         let previous = self.model.replace(model);
         let start = self.segment_block;
         if self.restart_pass(start, false).is_err() {
             self.model = previous;
+            return;
         }
+        if let Some(before) = before
+            && self.white_var().is_none_or(|after| after > before)
+        {
+            let refitted = std::mem::replace(&mut self.model, previous);
+            if self.restart_pass(start, false).is_err() {
+                // a failed pass leaves the blocks as they were: the refit's
+                self.model = refitted;
+            }
+        }
+    }
+
+    /// The white-noise variance of the ratio over the segment's blocks.
+    fn white_var(&self) -> Option<f64> {
+        let n = self.blocks().len();
+        self.ratio(0, n, None).ok().map(|r| r.var)
     }
 
     /// Restarts the segment at flight block `block` (a change found
