@@ -31,9 +31,10 @@ use std::collections::VecDeque;
 const DECIMATE: u64 = 2;
 /// Blocks between fresh sums of the running total.
 const RESUM: usize = 64;
-/// Refits that always replace the instrument model (the default schedule's
-/// three); a later one must not weaken the instruments.
-const ALWAYS_KEPT_REFITS: usize = 3;
+/// Refits of the default schedule (`estimator.instrument_refits`): they
+/// always replace the instrument model; a later one must not weaken the
+/// instruments ([`AxisTrack`]'s refit).
+pub const DEFAULT_REFITS: usize = 3;
 
 /// Settings of one axis track.
 #[derive(Debug, Clone, PartialEq)]
@@ -215,7 +216,7 @@ impl AxisTrack {
     /// (the refresh: instruments fitted on 10 s of data are poor ones, and
     /// blocks left with them cost 40 % in RMSE on the paper scenario).
     ///
-    /// A refit after the first [`ALWAYS_KEPT_REFITS`] (more refits than
+    /// A refit after the first [`DEFAULT_REFITS`] (more refits than
     /// the default, `estimator.instrument_refits`) is kept only where it
     /// does not weaken the instruments: the segment's white-noise variance
     /// of the ratio with the new model is no larger than with the old one.
@@ -229,7 +230,7 @@ impl AxisTrack {
         let Ok(model) = self.gram.fit() else {
             return;
         };
-        let before = if index >= ALWAYS_KEPT_REFITS {
+        let before = if index >= DEFAULT_REFITS {
             match self.white_var() {
                 Some(v) => Some(v),
                 // no solve with the old model: keep it

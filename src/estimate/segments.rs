@@ -11,7 +11,7 @@
 //! ([`SegmentTracker::new_flight`]); the instrument models and the noise
 //! scale `kappa` carry over.
 
-use super::axis_track::{AxisTrack, TrackConfig};
+use super::axis_track::{AxisTrack, DEFAULT_REFITS, TrackConfig};
 use super::blocks::InstrumentModel;
 use super::change::{AxisBlocks, CLEAN_STAT, Candidate, ScanConfig, scan, threshold_for_rate};
 use super::fuse::Gaussian;
@@ -144,7 +144,14 @@ impl SegmentTracker {
         };
         let threshold = threshold_for_rate(cfg.false_alarms_per_hour, &scan, cfg.block_s);
         scan.robust_from = CLEAN_STAT.min(threshold);
-        let last_refit = track.refit_blocks.last().copied().unwrap_or(0);
+        // the scan's first scale waits for the default schedule's last
+        // refit (40 s); a later, optional one (`instrument_refits` > 3)
+        // would leave the scan on the Student tail twice as long (the
+        // paper scenario's +55 g warnings: 3 of 10 instead of 9 of 10)
+        let scan_first = track.refit_blocks.len().min(DEFAULT_REFITS);
+        let last_refit = scan_first
+            .checked_sub(1)
+            .map_or(0, |i| track.refit_blocks[i]);
         let tracks = (0..axes)
             .map(|_| AxisTrack::new(track.clone(), None, None))
             .collect::<Result<Vec<_>>>()?;
@@ -448,7 +455,7 @@ pub fn estimate_view(view: &AxisView<'_>, ts: f64) -> Result<RatioEstimate> {
         min_segment_s: 10.0,
         max_segment_s: 3600.0,
         hac_s: 10.0,
-        instrument_refits: 3,
+        instrument_refits: DEFAULT_REFITS,
         false_alarms_per_hour: 0.01,
         basis_time_constants_s: defaults.basis_time_constants_s,
         clip_tau_s: 0.5,
