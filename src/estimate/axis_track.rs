@@ -218,10 +218,11 @@ impl AxisTrack {
     ///
     /// A refit after the first [`DEFAULT_REFITS`] (more refits than
     /// the default, `estimator.instrument_refits`) is kept only where it
-    /// does not weaken the instruments: the segment's white-noise variance
-    /// of the ratio with the new model is no larger than with the old one.
-    /// On real flights a later refit sharpened some axes by a factor 3 to
-    /// 10 and blunted others by 4 (docs/real-flights.md).
+    /// does not weaken the instruments: the segment's block-based variance
+    /// of the ratio (the larger of the sandwich and the empirical one, no
+    /// noise scale) with the new model is no larger than with the old one.
+    /// On real flights a later refit cut some axes' sd by a factor 3 to 12
+    /// and raised others' by 4 (docs/real-flights.md).
     fn refit_if_due(&mut self) {
         let age = self.age_blocks_with_open();
         let Some(index) = self.cfg.refit_blocks.iter().position(|&b| b == age) else {
@@ -231,7 +232,7 @@ impl AxisTrack {
             return;
         };
         let before = if index >= DEFAULT_REFITS {
-            match self.white_var() {
+            match self.block_var() {
                 Some(v) => Some(v),
                 // no solve with the old model: keep it
                 None => return,
@@ -246,7 +247,7 @@ impl AxisTrack {
             return;
         }
         if let Some(before) = before
-            && self.white_var().is_none_or(|after| after > before)
+            && self.block_var().is_none_or(|after| after > before)
         {
             let refitted = std::mem::replace(&mut self.model, previous);
             if self.restart_pass(start, false).is_err() {
@@ -256,8 +257,8 @@ impl AxisTrack {
         }
     }
 
-    /// The white-noise variance of the ratio over the segment's blocks.
-    fn white_var(&self) -> Option<f64> {
+    /// The block-based variance of the ratio over the segment's blocks.
+    fn block_var(&self) -> Option<f64> {
         let n = self.blocks().len();
         self.ratio(0, n, None).ok().map(|r| r.var)
     }

@@ -47,7 +47,8 @@ pub struct SegmentConfig {
     /// Correlation time allowed for between blocks in the empirical variance, s.
     pub hac_s: f64,
     /// Refits of the instrument model, at segment ages `min_segment_s` x
-    /// 1, 2, 4, ... (those within `max_segment_s`; at least one): on a
+    /// 1, 2, 4, ... (at least one; those beyond the default three only
+    /// within `max_segment_s`): on a
     /// long autonomous flight the first 40 s of navigation targets can
     /// make a poor model for the rest (docs/real-flights.md).
     pub instrument_refits: usize,
@@ -118,7 +119,7 @@ impl SegmentTracker {
         let refit_blocks: Vec<usize> = (0..cfg.instrument_refits.clamp(1, 16))
             .map(|k| first_refit << k)
             .enumerate()
-            .filter(|&(k, age)| k == 0 || age <= max_blocks)
+            .filter(|&(k, age)| k < DEFAULT_REFITS || age <= max_blocks)
             .map(|(_, age)| age)
             .collect();
         // samples are kept for the last refresh and for a restart at the oldest
