@@ -39,6 +39,11 @@ struct Count {
     z2: f64,
     zn: usize,
     zmax: f64,
+    /// Sensor time of the largest `|z|`, s.
+    zmax_at: f64,
+    /// The slow part learned at the flight's end: sd and walk per minute.
+    slow_sd: f64,
+    walk_min: f64,
 }
 
 impl Count {
@@ -58,6 +63,13 @@ impl std::ops::Add for Count {
             z2: self.z2 + o.z2,
             zn: self.zn + o.zn,
             zmax: self.zmax.max(o.zmax),
+            zmax_at: if o.zmax > self.zmax {
+                o.zmax_at
+            } else {
+                self.zmax_at
+            },
+            slow_sd: o.slow_sd,
+            walk_min: o.walk_min,
         }
     }
 }
@@ -82,11 +94,14 @@ fn count(samples: impl Iterator<Item = FlightSample>) -> Count {
         if let Some(o) = t.push(&s) {
             c.changes += usize::from(o.change.is_some());
             c.motors += usize::from(o.imbalance_change);
+            (c.slow_sd, c.walk_min) = (o.drift.slow_var.sqrt(), (60.0 * o.drift.walk).sqrt());
             if let Some(r) = o.relative_mass.filter(|r| r.var > 0.0) {
                 let z = (r.mean - 1.0) / r.var.sqrt();
                 c.z2 += z * z;
                 c.zn += 1;
-                c.zmax = c.zmax.max(z.abs());
+                if z.abs() > c.zmax {
+                    (c.zmax, c.zmax_at) = (z.abs(), o.block.end_s);
+                }
             }
         }
     }
@@ -226,13 +241,16 @@ fn main() -> anyhow::Result<()> {
         let [a, b] = halves(samples);
         let h = count(a.into_iter()) + count(b.into_iter());
         println!(
-            "| {name} | | {:.3} | {} (halves {}) | | {} | {:.2}, {:.1} |",
+            "| {name} | | {:.3} | {} (halves {}) | | {} | {:.2}, {:.1} at {:.1} s | {:.4}, {:.4} |",
             c.hours,
             c.changes,
             h.changes,
             c.motors,
             c.z_rms(),
-            c.zmax
+            c.zmax,
+            c.zmax_at,
+            c.slow_sd,
+            c.walk_min
         );
         whole = whole + c;
         half = half + Count { flights: 2, ..h };

@@ -87,6 +87,7 @@ pub mod calibration;
 pub mod config;
 pub mod contrast;
 pub mod curve_fit;
+pub mod drift;
 pub mod gate;
 pub mod imbalance;
 pub mod noise;

@@ -19,6 +19,7 @@ use super::calibration::{MIN_BETA_SD, MIN_EXPONENT_SD, ThrustCalibration};
 use super::config::ThrustConfig;
 use super::contrast::ContrastNoise;
 use super::curve_fit::{CLIMB_TAU_S, CurveFit, CurveParams, INFLOW_PRIOR_SD, Moments, Point};
+use super::drift::{Clock, Drift, DriftLearner};
 use super::gate::{GateCounts, ThrustGate};
 use super::imbalance::{ThrustLossEvidence, deviations, evidence, rms, scan_motors};
 use super::noise::{BlockNoise, NoiseLearner};
@@ -38,6 +39,11 @@ const Y_NOISE_PRIOR: BlockNoise = BlockNoise { sd: 0.02, rho: 0.3 };
 const F_REF_TAU_S: f64 = 60.0;
 /// The prior of a motor's deviation noise.
 const MOTOR_NOISE_PRIOR: BlockNoise = BlockNoise { sd: 0.02, rho: 0.3 };
+
+/// `g` with `extra` more variance.
+fn widened(g: Gaussian, extra: f64) -> Gaussian {
+    Gaussian::new(g.mean, g.var + extra)
+}
 
 /// A change decided in `y`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -110,6 +116,9 @@ pub struct ThrustOutput {
     /// put the `y` decision a few blocks after the motors'; `imbalance` is
     /// then that change's evidence refined since).
     pub imbalance_change: bool,
+    /// The level's slow part learned so far ([`super::drift`]), which the
+    /// track's sd (`relative_mass`, `level_mass`) carries.
+    pub drift: Drift,
     /// The last decided imbalance change, refined as its regime grows:
     /// each motor's mean share since against before, the motor that moved
     /// most (its loss and the step in `y` it explains, to set beside
@@ -155,6 +164,13 @@ pub struct ThrustTracker {
     f_ref: Option<f64>,
     contrast: ContrastNoise,
     learned: VecDeque<Point>,
+    /// The level's slow part ([`super::drift`]): its learner, the learned
+    /// blocks of the last long lag (time, point), the current regime's
+    /// and the reference's block times.
+    drift: DriftLearner,
+    lagged: VecDeque<(f64, Point)>,
+    clock: Clock,
+    ref_clock: Option<Clock>,
     /// Every block learned this flight, whatever its regime: a
     /// calibration flight keeps one mass, so a change decided on it was
     /// false and its blocks still count.
@@ -194,6 +210,10 @@ impl ThrustTracker {
             contrast: ContrastNoise::new(&scan),
             learned: VecDeque::with_capacity(cfg.ref_blocks + cfg.window_blocks + 1),
             flight: Moments::default(),
+            drift: DriftLearner::default(),
+            lagged: VecDeque::new(),
+            clock: Clock::default(),
+            ref_clock: None,
             cfg,
         })
     }
@@ -306,6 +326,9 @@ impl ThrustTracker {
         self.climb = 0.0;
         self.f_ref = None;
         self.learned.clear();
+        self.lagged.clear();
+        self.clock = Clock::default();
+        self.ref_clock = None;
         self.phase.new_segment();
         self.motor_noise.iter_mut().for_each(NoiseLearner::restart);
     }
@@ -396,10 +419,19 @@ impl ThrustTracker {
         let level = self.level();
         let reference = self.reference.unwrap_or(*self.fit.current());
         let has_ref = reference.count() > 0;
-        let relative_mass =
-            has_ref.then(|| ratio_of_log(block_ratio(&params, &noise, &point, &reference)));
-        let level_mass = (has_ref && level.count() > 0)
-            .then(|| ratio_of_log(level_ratio(&params, &noise, &level, &reference)));
+        let (block_drift, level_drift) = self.drift_vars(b.end_s);
+        let relative_mass = has_ref.then(|| {
+            ratio_of_log(widened(
+                block_ratio(&params, &noise, &point, &reference),
+                block_drift,
+            ))
+        });
+        let level_mass = (has_ref && level.count() > 0).then(|| {
+            ratio_of_log(widened(
+                level_ratio(&params, &noise, &level, &reference),
+                level_drift,
+            ))
+        });
         let since_change = self
             .before_change
             .filter(|_| level.count() > 0)
@@ -420,6 +452,7 @@ impl ThrustTracker {
             imbalance_rms: dev.map(|d| rms(&d, n)),
             imbalance,
             imbalance_change,
+            drift: self.drift.drift(),
             imbalance_since,
         })
     }
@@ -438,17 +471,59 @@ impl ThrustTracker {
         m
     }
 
+    /// The slow part's variance of a block ending at `t` and of the
+    /// current level against the track's reference ([`super::drift`]).
+    fn drift_vars(&self, t: f64) -> (f64, f64) {
+        let d = self.drift.drift();
+        let (reference, grown) = match self.ref_clock {
+            Some(c) => (c, false),
+            None => (self.clock, true),
+        };
+        let mut level = self.clock;
+        let from = self.next_learn.max(self.y_start);
+        for e in self.recent.iter().filter(|e| e.index >= from) {
+            level.add(e.end_s);
+        }
+        (
+            d.slow_var + d.walk * reference.walk_to(t),
+            d.walk * reference.walk_of(&level, grown),
+        )
+    }
+
+    /// Takes a learned block into the slow part's pairs and clock.
+    fn learn_drift(&mut self, params: &CurveParams, noise: &BlockNoise, t: f64, p: &Point) {
+        self.clock.add(t);
+        let tol = 0.25 * self.cfg.block_s;
+        for (lag, l) in DriftLearner::LAGS.iter().enumerate() {
+            let want = t - l;
+            let k = self.lagged.partition_point(|(s, _)| *s < want - tol);
+            if let Some((s, old)) = self.lagged.get(k).filter(|(s, _)| (s - want).abs() <= tol) {
+                debug_assert!(*s < t);
+                let d = params.y(p) - params.y(old);
+                self.drift.push(lag, d, noise, self.cfg.block_s);
+            }
+        }
+        self.lagged.push_back((t, *p));
+        let oldest = t - DriftLearner::LAGS[1] - tol;
+        while self.lagged.front().is_some_and(|(s, _)| *s < oldest) {
+            self.lagged.pop_front();
+        }
+    }
+
     /// Learns the blocks before index `end` not yet learned.
     fn learn_until(&mut self, end: u64) {
         let noise = self.y_noise.noise();
         let white = self.y_noise.white();
         let params = self.fit.params(&noise);
         let from = self.next_learn;
-        for e in self
+        let fresh: Vec<Entry> = self
             .recent
             .iter()
             .filter(|e| e.index >= from && e.index < end)
-        {
+            .copied()
+            .collect();
+        for e in &fresh {
+            self.learn_drift(&params, &noise, e.end_s, &e.point);
             // the difference of two blocks with the same parameters: a
             // level recomputed with a moving slope would add its drift
             let d = self
@@ -512,7 +587,10 @@ impl ThrustTracker {
         let absolute_before = self.absolute(params, &self.y_noise.noise(), &old);
         if self.reference.is_none() {
             self.reference = Some(old);
+            self.ref_clock = Some(self.clock);
         }
+        self.clock = Clock::default();
+        self.lagged.clear();
         self.before_change = Some(old);
         self.fit.new_regime();
         self.y_start = j;
