@@ -48,6 +48,19 @@
 //! (`sigma^2` averages out over a regime of many blocks). Only the track
 //! (`relative_mass`, `level_mass`) carries it: the change test has its own
 //! measured contrasts ([`super::contrast`]).
+//!
+//! # A block the command stepped into
+//!
+//! A block whose command moved sharply from the block before is off the
+//! level by more than the AR(1) says: the motors lag the command by 20 to
+//! 50 ms, the controller's transient is not aligned with the block's
+//! edges, and the curve's local slope is least known away from the
+//! level. On the 16 real flights (docs/thrust.md, "The track's stated
+//! sd") a block's distance from the median of its 12 neighbours has an
+//! rms of 1.3 % where `|x1_b - x1_(b-1)| < 0.02`, 3.1 % at 0.08 to 0.12
+//! and 8 % at 0.2 to 0.3; least squares gives `r^2 = 1.7e-4 + (0.31
+//! Dx1)^2`. A block's own variance in the track gains `(STEP_SD Dx1)^2`
+//! with [`STEP_SD`] that slope times a safety factor of 1.3.
 
 use super::noise::BlockNoise;
 
@@ -60,10 +73,13 @@ pub const LONG_LAG_S: f64 = 60.0;
 pub const HORIZON: f64 = 600.0;
 /// Pairs the prior is worth.
 pub const PRIOR_WEIGHT: f64 = 20.0;
-/// The prior's `h(L1)`: a slow part of sd 1 %.
-pub const PRIOR_SLOW_VAR: f64 = 2.0 * 0.01 * 0.01;
+/// The prior's `h(L1)` beyond the walk: none (measured on the real flights: 0 on 13 of 16).
+pub const PRIOR_SLOW_VAR: f64 = 0.0;
 /// The prior's random walk, per s: 1 % in 100 s.
-pub const PRIOR_WALK: f64 = 1e-6;
+pub const PRIOR_WALK: f64 = 5e-6;
+/// The block's extra sd per unit step of `ln cbar` from the block before
+/// (module docs: 0.31 measured, times 1.3).
+pub const STEP_SD: f64 = 0.4;
 /// A pair beyond this many times the current rms counts at the clip.
 pub const CLIP: f64 = 4.0;
 

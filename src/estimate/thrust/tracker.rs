@@ -19,7 +19,7 @@ use super::calibration::{MIN_BETA_SD, MIN_EXPONENT_SD, ThrustCalibration};
 use super::config::ThrustConfig;
 use super::contrast::ContrastNoise;
 use super::curve_fit::{CLIMB_TAU_S, CurveFit, CurveParams, INFLOW_PRIOR_SD, Moments, Point};
-use super::drift::{Clock, Drift, DriftLearner};
+use super::drift::{Clock, Drift, DriftLearner, STEP_SD};
 use super::gate::{GateCounts, ThrustGate};
 use super::imbalance::{ThrustLossEvidence, deviations, evidence, rms, scan_motors};
 use super::noise::{BlockNoise, NoiseLearner};
@@ -369,6 +369,7 @@ impl ThrustTracker {
         };
         let index = self.next_index;
         self.next_index += 1;
+        let step = self.recent.back().map_or(0.0, |l| point.x1 - l.point.x1);
         self.recent.push_back(Entry {
             index,
             end_s: b.end_s,
@@ -420,6 +421,7 @@ impl ThrustTracker {
         let reference = self.reference.unwrap_or(*self.fit.current());
         let has_ref = reference.count() > 0;
         let (block_drift, level_drift) = self.drift_vars(b.end_s);
+        let block_drift = block_drift + (STEP_SD * step).powi(2);
         let relative_mass = has_ref.then(|| {
             ratio_of_log(widened(
                 block_ratio(&params, &noise, &point, &reference),
