@@ -6,13 +6,15 @@
 //! calibration from a simulated flight (with one, a thrust change is
 //! sized and warned of: an alert).
 //!
-//! Two flights still decide one false change each (docs/thrust.md): the
-//! Erle PXF's, which log no battery voltage, in hard manoeuvring (a climb
-//! with a reversal on 103; on 181 a STABILIZE flight falling at 5 to
-//! 10 m/s, the command up 40 %, after which `y` stays 0.4 to 0.5 higher).
-//! The measured climb rate and the phase gate's descent and airspeed
-//! limits took out peterbarker_3's (a strong wind). They are named in
-//! [`OPEN`] with what they raise, so that the test fails when they raise
+//! One flight still decides one false change (docs/thrust.md): the Erle
+//! PXF's 103, which logs no battery voltage, in hard manoeuvring (a climb
+//! at 1.7 m/s with a reversal, the command up 40 %). The measured climb
+//! rate and the phase gate's descent and airspeed limits took out
+//! peterbarker_3's (a strong wind); its climb limit and the share of a
+//! block the sample gate must pass took out erle 181's (a STABILIZE
+//! flight's punch-outs at 2 to 6 m/s and 3 to 4 rad/s after a fall).
+//! It is named in [`OPEN`] with what it raises, so that the test fails
+//! when it raises
 //! more, or when any other flight raises anything.
 
 use massest::pipeline::Channel;
@@ -23,7 +25,7 @@ use support::real_flights::{dir, names, run, simulated_calibration};
 
 /// The flights with a false thrust change left (docs/thrust.md): at most
 /// one change each, never an alert uncalibrated.
-const OPEN: [&str; 2] = ["erle-pxf_2014-11-10_103.BIN", "erle-pxf_2014-11-26_181.BIN"];
+const OPEN: [&str; 1] = ["erle-pxf_2014-11-10_103.BIN"];
 
 fn thrust_changes(s: &Summary) -> usize {
     s.changes

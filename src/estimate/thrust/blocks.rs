@@ -46,6 +46,8 @@ pub struct Block {
     pub lateral_accel: f64,
     /// Samples accepted.
     pub samples: usize,
+    /// Samples that fell in the block, accepted or not.
+    pub seen: usize,
 }
 
 /// The running sums of the block being filled.
@@ -163,6 +165,7 @@ impl BlockBuilder {
                     climb_m_s: (2 * self.n_w >= n).then(|| self.w / self.n_w as f64),
                     lateral_accel: (self.lateral[0] / nf).hypot(self.lateral[1] / nf),
                     samples: n,
+                    seen,
                 }
             })
             .filter(|b| b.specific_force.is_finite() && b.share > 0.0);

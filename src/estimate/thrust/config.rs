@@ -130,6 +130,8 @@ impl ThrustConfig {
                     ph.settle_band,
                     ph.max_command_step,
                     ph.max_descent,
+                    ph.max_climb,
+                    ph.min_free_share,
                     ph.max_lateral_accel,
                 ]
                 .iter()
@@ -167,6 +169,15 @@ pub struct PhaseLimits {
     pub max_command_step: f64,
     /// Fastest measured descent of a block, m/s (beyond: the vortex-ring range).
     pub max_descent: f64,
+    /// Fastest measured climb of a block, m/s (beyond: an inflow loss
+    /// the linear `k w` does not follow; the real flights' blocks reach
+    /// 1 to 2 m/s in ordinary climbs, erle 181's punch-outs 2 to 6 m/s).
+    #[serde(default = "default_max_climb")]
+    pub max_climb: f64,
+    /// Smallest share of a block's samples the sample gate accepted for
+    /// the block to be free flight (below: a manoeuvre in part).
+    #[serde(default = "default_min_free_share")]
+    pub min_free_share: f64,
     /// Largest lateral specific force of a block mean, m/s^2 (beyond:
     /// fast flight or a strong wind, an inflow not modelled).
     pub max_lateral_accel: f64,
@@ -184,10 +195,24 @@ impl Default for PhaseLimits {
             settle_band: 0.06,
             max_command_step: 0.3,
             max_descent: 2.0,
+            max_climb: default_max_climb(),
+            min_free_share: default_min_free_share(),
             max_lateral_accel: 2.5,
             recover_blocks: 3,
         }
     }
+}
+
+/// The default of [`PhaseLimits::min_free_share`] (also for settings
+/// written before it existed).
+fn default_min_free_share() -> f64 {
+    0.8
+}
+
+/// The default of [`PhaseLimits::max_climb`] (also for settings written
+/// before it existed).
+fn default_max_climb() -> f64 {
+    2.0
 }
 
 #[cfg(test)]

@@ -29,6 +29,8 @@
 //! u_b - L_(b-1)         in [-max_command_drop, +max_command_rise]
 //! |u_b - u_(b-1)|       <= max_command_step        (no manoeuvre under way)
 //! w_b                   >= -max_descent            (the measured climb rate, where logged)
+//! w_b                   <= max_climb
+//! accepted_b / seen_b   >= min_free_share          (the sample gate passed most of the block)
 //! a_h,b                 <= max_lateral_accel       (the rotors' drag: airspeed)
 //! settled                                          (below)
 //! ```
@@ -56,6 +58,17 @@
 //! 0) changes the rotors' inflow and translational lift with an airspeed
 //! massest does not measure. On the 16 real flights 1 % of blocks are
 //! beyond each limit; on the simulator none (its `a_h` stays under 0.7).
+//!
+//! A climb faster than `max_climb` (2 m/s) is out for the same reason as
+//! a fast descent: the residual of `y` is +1 to +3.5 % at 0.2 to 2 m/s,
+//! linear enough for `k w`, and scatters beyond (erle 181's punch-outs
+//! climb at 2 to 6 m/s); the simulator's climbs peak at 1.6 m/s. A block
+//! of which the sample gate passed less than `min_free_share` (80 %) is
+//! in a manoeuvre in part (body rates beyond the gate's, hard
+//! accelerations): its mean is of the calm part's samples only, taken
+//! between the manoeuvre's, which is where erle 181's false change was
+//! decided (blocks at 79 to 94 s with peak body rates of 3.4 to 4.3
+//! rad/s). At 90 % the fsyr-x8 123 flight kept no block at all.
 //!
 //! Measured on the 16 real flights and the mismatch simulator
 //! (`examples/thrust_trace.rs`, docs/thrust.md): the spool-up and the
@@ -92,6 +105,11 @@ pub struct PhaseCounts {
     pub command_step: u64,
     /// A descent in the vortex-ring range (the measured climb rate).
     pub descent: u64,
+    /// A climb faster than `max_climb` (the measured climb rate).
+    pub climb: u64,
+    /// A block whose samples the sample gate left out in part (body
+    /// rates, accelerations: a manoeuvre).
+    pub manoeuvre: u64,
     /// Fast flight or a strong wind (the lateral specific force).
     pub airspeed: u64,
     /// Within `recover_blocks` after a block left out.
@@ -163,6 +181,8 @@ impl PhaseGate {
             Some(Out::Rise) => c.command_rise += 1,
             Some(Out::Step) => c.command_step += 1,
             Some(Out::Descent) => c.descent += 1,
+            Some(Out::Climb) => c.climb += 1,
+            Some(Out::Manoeuvre) => c.manoeuvre += 1,
             Some(Out::Airspeed) => c.airspeed += 1,
             None if self.since_out < self.limits.recover_blocks => c.recovering += 1,
             None => c.accepted += 1,
@@ -198,6 +218,10 @@ impl PhaseGate {
             Some(Out::Step)
         } else if b.climb_m_s.is_some_and(|w| w < -l.max_descent) {
             Some(Out::Descent)
+        } else if b.climb_m_s.is_some_and(|w| w > l.max_climb) {
+            Some(Out::Climb)
+        } else if (b.samples as f64) < l.min_free_share * b.seen as f64 {
+            Some(Out::Manoeuvre)
         } else if b.lateral_accel > l.max_lateral_accel {
             Some(Out::Airspeed)
         } else {
@@ -227,6 +251,8 @@ enum Out {
     Rise,
     Step,
     Descent,
+    Climb,
+    Manoeuvre,
     Airspeed,
 }
 
@@ -247,6 +273,7 @@ mod tests {
             climb_m_s: None,
             lateral_accel: 0.0,
             samples: 10,
+            seen: 10,
         }
     }
 
@@ -279,5 +306,41 @@ mod tests {
         // a new segment settles again
         g.new_segment();
         assert!(!g.accept(&block(0.5, G0)));
+    }
+
+    #[test]
+    fn a_fast_climb_and_a_block_the_sample_gate_cut_into_are_left_out() {
+        let mut g = PhaseGate::new(PhaseLimits::default(), 0.5);
+        for _ in 0..40 {
+            g.accept(&block(0.5, G0));
+        }
+        assert!(g.accept(&block(0.5, G0)));
+        // GIVEN a climb at 3 m/s, then (after the recovery) a block of
+        // which the sample gate passed 7 samples of 10
+        let fast = Block {
+            climb_m_s: Some(3.0),
+            ..block(0.5, G0)
+        };
+        let cut = Block {
+            samples: 7,
+            ..block(0.5, G0)
+        };
+        let a: Vec<bool> = [fast, block(0.5, G0), block(0.5, G0), block(0.5, G0), cut]
+            .iter()
+            .map(|b| g.accept(b))
+            .collect();
+        // THEN both are left out, the climb's wake with it
+        assert_eq!(a, [false, false, false, false, false]);
+        let c = g.counts();
+        assert_eq!((c.climb, c.manoeuvre), (1, 1));
+        // AND a climb at 1.5 m/s (the simulator's largest) is not
+        for _ in 0..3 {
+            g.accept(&block(0.5, G0));
+        }
+        let slow = Block {
+            climb_m_s: Some(1.5),
+            ..block(0.5, G0)
+        };
+        assert!(g.accept(&slow));
     }
 }
