@@ -454,3 +454,48 @@ fn no_panic_on_nan_inf_or_nothing() {
     assert!(run(&bare, &mut t).is_empty());
     assert_eq!(t.gate_counts().no_vertical, bare.len() as u64);
 }
+
+/// The flight's samples with the battery's voltage taken out (a vehicle
+/// that logs none).
+fn without_voltage(samples: Vec<FlightSample>) -> Vec<FlightSample> {
+    samples
+        .into_iter()
+        .map(|mut s| {
+            if let Some(v) = s.vertical.as_mut() {
+                v.voltage_v = None;
+            }
+            s
+        })
+        .collect()
+}
+
+#[test]
+fn without_a_voltage_only_steps_beyond_the_unmodelled_sag_are_decided() {
+    // GIVEN flights with a +20 % and a +40 % pick-up at 45 s, with and
+    // without the battery's voltage in the samples
+    let decided = |share: f64, voltage: bool| {
+        (0..4)
+            .filter(|seed| {
+                let mut f = Flight::calm(*seed);
+                f.payload = Some((share * MASS, 45.0));
+                let samples = fly(&f);
+                let samples = if voltage {
+                    samples
+                } else {
+                    without_voltage(samples)
+                };
+                let mut t = ThrustTracker::new(ThrustConfig::default()).unwrap();
+                first_change(&run(&samples, &mut t), 44.0).is_some()
+            })
+            .count()
+    };
+    let counts = [
+        decided(PICK_UP, true),
+        decided(PICK_UP, false),
+        decided(0.4, false),
+    ];
+    eprintln!("decided of 4: +20 % with, without a voltage, +40 % without: {counts:?}");
+    // THEN +20 % (0.18 in ln m) is decided with the voltage and not
+    // without it (min_change_without_voltage 0.2), +40 % (0.34) without it
+    assert_eq!(counts, [4, 0, 4]);
+}

@@ -6,16 +6,16 @@
 //! calibration from a simulated flight (with one, a thrust change is
 //! sized and warned of: an alert).
 //!
-//! One flight still decides one false change (docs/thrust.md): the Erle
-//! PXF's 103, which logs no battery voltage, in hard manoeuvring (a climb
-//! at 1.7 m/s with a reversal, the command up 40 %). The measured climb
+//! None decides a false change now (docs/thrust.md). The measured climb
 //! rate and the phase gate's descent and airspeed limits took out
-//! peterbarker_3's (a strong wind); its climb limit and the share of a
-//! block the sample gate must pass took out erle 181's (a STABILIZE
-//! flight's punch-outs at 2 to 6 m/s and 3 to 4 rad/s after a fall).
-//! It is named in [`OPEN`] with what it raises, so that the test fails
-//! when it raises
-//! more, or when any other flight raises anything.
+//! peterbarker_3's (a strong wind); the gate's climb limit and the share
+//! of a block the sample gate must pass took out erle 181's (a STABILIZE
+//! flight's punch-outs at 2 to 6 m/s and 3 to 4 rad/s after a fall); the
+//! smallest change decided without a logged voltage (20 %) erle 103's
+//! (+18 %, a climb at 1.7 m/s with a reversal, the command up 40 %, the
+//! pack's sag not logged). [`OPEN`] is where a flight allowed one change
+//! would be named, so that the test fails when it raises more, or when
+//! any other flight raises anything.
 
 use massest::pipeline::Channel;
 use massest::replay::{FileStatus, Summary};
@@ -25,7 +25,7 @@ use support::real_flights::{dir, names, run, simulated_calibration};
 
 /// The flights with a false thrust change left (docs/thrust.md): at most
 /// one change each, never an alert uncalibrated.
-const OPEN: [&str; 1] = ["erle-pxf_2014-11-10_103.BIN"];
+const OPEN: [&str; 0] = [];
 
 fn thrust_changes(s: &Summary) -> usize {
     s.changes

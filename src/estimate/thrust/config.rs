@@ -37,6 +37,12 @@ pub struct ThrustConfig {
     /// simulation, up to 10 % on the real flights; a +55 g payload on the
     /// 0.455 kg vehicle is 0.114).
     pub min_change: f64,
+    /// `min_change` on a flight that has logged no battery voltage, 0 to
+    /// 0.5: the pack's sag under load is then not modelled, and a pack's
+    /// sag at twice the hover current moves thrust per command by 10 to
+    /// 20 % (docs/thrust.md, erle 103).
+    #[serde(default = "default_min_change_without_voltage")]
+    pub min_change_without_voltage: f64,
     /// The smallest step of a motor's log share about the mean the
     /// imbalance test decides, 0 to 1 (on the real flights the shares move
     /// by 0.1 to 0.4 in manoeuvres; a motor losing 40 % of its thrust
@@ -69,6 +75,7 @@ impl Default for ThrustConfig {
             min_before: 10,
             ref_blocks: 40,
             min_change: 0.1,
+            min_change_without_voltage: default_min_change_without_voltage(),
             min_imbalance_change: 0.15,
             false_alarms_per_hour: 0.01,
             sd_floor: 0.004,
@@ -91,8 +98,12 @@ impl ThrustConfig {
     /// Refuses a setting outside its range, naming it.
     pub fn validate(&self) -> Result<()> {
         let ph = &self.phase;
-        let checks: [(&str, bool); 15] = [
+        let checks: [(&str, bool); 16] = [
             ("min_change", (0.0..=0.2).contains(&self.min_change)),
+            (
+                "min_change_without_voltage",
+                (0.0..=0.5).contains(&self.min_change_without_voltage),
+            ),
             (
                 "min_imbalance_change",
                 (0.0..=1.0).contains(&self.min_imbalance_change),
@@ -201,6 +212,12 @@ impl Default for PhaseLimits {
             recover_blocks: 3,
         }
     }
+}
+
+/// The default of [`ThrustConfig::min_change_without_voltage`] (also for
+/// settings written before it existed).
+fn default_min_change_without_voltage() -> f64 {
+    0.2
 }
 
 /// The default of [`PhaseLimits::min_free_share`] (also for settings

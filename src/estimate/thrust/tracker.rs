@@ -159,6 +159,9 @@ pub struct ThrustTracker {
     reference: Option<Moments>,
     before_change: Option<Moments>,
     last_ln_v: f64,
+    /// A battery voltage was seen this flight (else the change test
+    /// decides only steps beyond `min_change_without_voltage`).
+    has_voltage: bool,
     last_learned: Option<Entry>,
     climb: f64,
     f_ref: Option<f64>,
@@ -204,6 +207,7 @@ impl ThrustTracker {
             reference: None,
             before_change: None,
             last_ln_v: 0.0,
+            has_voltage: false,
             last_learned: None,
             climb: 0.0,
             f_ref: None,
@@ -339,6 +343,7 @@ impl ThrustTracker {
     fn point_of(&mut self, b: &Block) -> Point {
         if let Some(v) = b.voltage_v {
             self.last_ln_v = (v / self.cfg.curve.voltage_ref_v).ln();
+            self.has_voltage = true;
         }
         let dt = self.cfg.block_s;
         let f = b.specific_force;
@@ -566,7 +571,15 @@ impl ThrustTracker {
             .collect();
         let (contrast, white) = (&self.contrast, self.y_noise.white());
         let var = |a, b| (white.var_of_mean(a) + white.var_of_mean(b)) * contrast.scale(a);
-        let Some(shift) = self.scan.scan_with(&y, var) else {
+        let scan = if self.has_voltage {
+            self.scan
+        } else {
+            ShiftScan {
+                min_change: self.cfg.min_change_without_voltage,
+                ..self.scan
+            }
+        };
+        let Some(shift) = scan.scan_with(&y, var) else {
             return (None, None);
         };
         let scan = ChangeScan {
