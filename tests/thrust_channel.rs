@@ -202,8 +202,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// The pick-up of the detection tests, a share of the mass: above the
-/// smallest change the test decides (`min_change`, 0.1 in `ln m`: the
-/// model's excursions on the real flights' climbs reach 10 %), as the
+/// smallest change the test decides (`min_change`, 0.08 in `ln m`: the
+/// model's excursions on the real flights' manoeuvres reach 7 %), as the
 /// +55 g (+12 %) of issue 18's benchmark is.
 const PICK_UP: f64 = 0.2;
 

@@ -34,8 +34,9 @@ pub struct ThrustConfig {
     pub ref_blocks: usize,
     /// The smallest step of `ln m` the change test on `y` decides, 0 to 0.2
     /// (the model's own error on climbs and manoeuvres: a few % in
-    /// simulation, up to 10 % on the real flights; a +55 g payload on the
-    /// 0.455 kg vehicle is 0.114).
+    /// simulation; on the real flights, with the phase gate's climb and
+    /// share limits, 0.07 decides 2 false changes and 0.08 none; a +55 g
+    /// payload on the 0.455 kg vehicle is 0.114, +10 % is 0.095).
     pub min_change: f64,
     /// `min_change` on a flight that has logged no battery voltage, 0 to
     /// 0.5: the pack's sag under load is then not modelled, and a pack's
@@ -74,7 +75,7 @@ impl Default for ThrustConfig {
             min_after: 2,
             min_before: 10,
             ref_blocks: 40,
-            min_change: 0.1,
+            min_change: 0.08,
             min_change_without_voltage: default_min_change_without_voltage(),
             min_imbalance_change: 0.15,
             false_alarms_per_hour: 0.01,

@@ -47,8 +47,9 @@
 //!   large lateral specific force: the airspeed's inflow) are left out by
 //!   [`phase`]; what is left is part of `e`, which the change test's
 //!   measured contrasts carry ([`contrast`]), and the test decides only
-//!   steps above `min_change` (10 %: a manoeuvre's excursion on the real
-//!   flights, docs/thrust.md).
+//!   steps above `min_change` (8 %: a manoeuvre's excursion on the real
+//!   flights, docs/thrust.md; 20 % on a flight without a logged voltage,
+//!   whose pack's sag under load is not modelled).
 //! - **Vibration aliasing**: block means; the residual scale is measured,
 //!   not assumed.
 //! - **Motor lag** (20 to 50 ms): thrust follows the command late; at

@@ -73,7 +73,7 @@
 //! Measured on the 16 real flights and the mismatch simulator
 //! (`examples/thrust_trace.rs`, docs/thrust.md): the spool-up and the
 //! touchdown were 8 of the 42 changes of the ungated channel, the gate
-//! with `min_change` 0.1 leaves 3; a pick-up in simulation is decided
+//! with `min_change` 0.1 left 3 (none now, docs/thrust.md); a pick-up in simulation is decided
 //! 0.5 to 1 s after it, as without the gate.
 
 use super::blocks::Block;
