@@ -16,7 +16,9 @@
 //! other half). "changes" counts the change test on `y` (a payload or a
 //! thrust loss to the decider), "motors" the imbalance test's decisions,
 //! "track z" the relative mass track's blocks against the segment's start
-//! in units of their stated sd (flat within it: an rms near 1).
+//! in units of their stated sd (flat within it: an rms near 1), with the
+//! time of the largest, and the level's slow part the tracker learned by
+//! the flight's end (`src/estimate/thrust/drift.rs`).
 
 #[path = "common/real_logs.rs"]
 mod real_logs;
@@ -150,7 +152,7 @@ fn row(kind: &str, c: Count) {
     let (lo, hi) = interval(c.changes);
     let h = c.hours.max(1e-12);
     println!(
-        "| {kind} | {} | {:.2} | {} | {:.1} ({:.1} to {:.1}) | {} | {:.2}, {:.1} |",
+        "| {kind} | {} | {:.2} | {} | {:.1} ({:.1} to {:.1}) | {} | {:.2}, {:.1} | |",
         c.flights,
         c.hours,
         c.changes,
@@ -230,9 +232,9 @@ fn main() -> anyhow::Result<()> {
         cfg.false_alarms_per_hour, cfg.min_change
     );
     println!(
-        "| data | flights | hours | changes | per hour (95 %) | motors' changes | track z rms, max |"
+        "| data | flights | hours | changes | per hour (95 %) | motors' changes | track z rms, max | slow part at the end: sd, walk per minute |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|");
     let real = real_flights()?;
     let mut whole = Count::default();
     let mut half = Count::default();

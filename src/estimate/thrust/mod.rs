@@ -70,7 +70,8 @@
 //! (which blocks are free flight: not the spool-up, the touchdown, a
 //! punch-out) ->
 //! [`curve_fit`] (`beta`, `p`, `k` and the levels) -> [`track`] (the relative
-//! mass per block with its sd) -> [`shift`] (the change test on `y`, its
+//! mass per block with its sd; [`drift`] the level's slow part that sd
+//! carries, learned from the flight) -> [`shift`] (the change test on `y`, its
 //! scale from [`contrast`]) and
 //! [`imbalance`] (the motors' shares and their change test); [`tracker`]
 //! runs them on flight samples; [`calibration`] makes the track absolute.
