@@ -7,7 +7,8 @@
 //! wanders by 1 to 2 % within tens of seconds (gusts, the curve's error
 //! following the command, the controller's slow modes), and on a vehicle
 //! that logs no voltage a drift that keeps growing (the pack's sag is
-//! not in the model: erle 218's `y` moves 2.6 % in two minutes). Both are
+//! not in the model: erle 218's semi-variogram reaches 2.6 % at 120 s,
+//! 0.5 % at one block). Both are
 //! modelled as a level `l(t)` beside the AR(1) error `e_b`,
 //!
 //! ```text
@@ -64,8 +65,8 @@
 
 use super::noise::BlockNoise;
 
-/// The short lag, s: past the AR(1)'s correlation (rho 0.3 to 0.6 per
-/// 0.5 s block on the real flights) and the slow part's plateau.
+/// The short lag, s: past the AR(1)'s correlation (a block or two) and
+/// where the real flights' semi-variograms level off (8 to 30 s).
 pub const SHORT_LAG_S: f64 = 10.0;
 /// The long lag, s.
 pub const LONG_LAG_S: f64 = 60.0;
@@ -73,9 +74,11 @@ pub const LONG_LAG_S: f64 = 60.0;
 pub const HORIZON: f64 = 600.0;
 /// Pairs the prior is worth.
 pub const PRIOR_WEIGHT: f64 = 20.0;
-/// The prior's `h(L1)` beyond the walk: none (measured on the real flights: 0 on 13 of 16).
+/// The prior's `h(L1)` beyond the walk: none (learned on the real
+/// flights: 0 on 11 of the 13 with a track).
 pub const PRIOR_SLOW_VAR: f64 = 0.0;
-/// The prior's random walk, per s: 1 % in 100 s.
+/// The prior's random walk, per s: 1.7 % in a minute (0.4 to 2.3 %
+/// learned on the real flights).
 pub const PRIOR_WALK: f64 = 5e-6;
 /// The block's extra sd per unit step of `ln cbar` from the block before
 /// (module docs: 0.31 measured, times 1.3).
@@ -84,7 +87,7 @@ pub const STEP_SD: f64 = 0.4;
 pub const CLIP: f64 = 4.0;
 
 /// The two means of a regime's block times that the random walk needs
-/// (blocks added in time order), times from the segment's start.
+/// (blocks added in time order; any time origin, `D` does not depend on it).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Clock {
     n: f64,
