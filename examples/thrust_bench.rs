@@ -8,6 +8,7 @@
 //!
 //! Cases: `land127` (+127 g at mid-flight: LAND NOW after the pick-up),
 //! `warn55` (+55 g: payload warning, its size against the truth),
+//! `warn45` (+45 g, +9.9 %: just above `min_change`),
 //! `near80` (+80 g, 0.535 kg: under the limit, so LAND NOW is false),
 //! `quiet90` (50 unchanged 90 s flights: any alert), `quiet600` (5
 //! unchanged 10-minute flights with climbs and descents, the battery
@@ -336,6 +337,10 @@ fn main() {
     }
     if run("warn55") {
         detection(&args, "warn55", 0.055, true);
+    }
+    if run("warn45") {
+        // +45 g: +9.9 % of the mass, 0.094 in ln m, just above min_change
+        detection(&args, "warn45", 0.045, true);
     }
     if run("near80") {
         detection(&args, "near80", 0.080, true);
