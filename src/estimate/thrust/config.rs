@@ -34,9 +34,16 @@ pub struct ThrustConfig {
     pub ref_blocks: usize,
     /// The smallest step of `ln m` the change test on `y` decides, 0 to 0.2
     /// (the model's own error on climbs and manoeuvres: a few % in
-    /// simulation, up to 10 % on the real flights; a +55 g payload on the
-    /// 0.455 kg vehicle is 0.114).
+    /// simulation; on the real flights, with the phase gate's climb and
+    /// share limits, 0.07 decides 2 false changes and 0.08 none; a +55 g
+    /// payload on the 0.455 kg vehicle is 0.114, +10 % is 0.095).
     pub min_change: f64,
+    /// `min_change` on a flight that has logged no battery voltage, 0 to
+    /// 0.5: the pack's sag under load is then not modelled, and a pack's
+    /// sag at twice the hover current moves thrust per command by 10 to
+    /// 20 % (docs/thrust.md, erle 103).
+    #[serde(default = "default_min_change_without_voltage")]
+    pub min_change_without_voltage: f64,
     /// The smallest step of a motor's log share about the mean the
     /// imbalance test decides, 0 to 1 (on the real flights the shares move
     /// by 0.1 to 0.4 in manoeuvres; a motor losing 40 % of its thrust
@@ -68,7 +75,8 @@ impl Default for ThrustConfig {
             min_after: 2,
             min_before: 10,
             ref_blocks: 40,
-            min_change: 0.1,
+            min_change: 0.08,
+            min_change_without_voltage: default_min_change_without_voltage(),
             min_imbalance_change: 0.15,
             false_alarms_per_hour: 0.01,
             sd_floor: 0.004,
@@ -91,8 +99,12 @@ impl ThrustConfig {
     /// Refuses a setting outside its range, naming it.
     pub fn validate(&self) -> Result<()> {
         let ph = &self.phase;
-        let checks: [(&str, bool); 15] = [
+        let checks: [(&str, bool); 16] = [
             ("min_change", (0.0..=0.2).contains(&self.min_change)),
+            (
+                "min_change_without_voltage",
+                (0.0..=0.5).contains(&self.min_change_without_voltage),
+            ),
             (
                 "min_imbalance_change",
                 (0.0..=1.0).contains(&self.min_imbalance_change),
@@ -130,6 +142,8 @@ impl ThrustConfig {
                     ph.settle_band,
                     ph.max_command_step,
                     ph.max_descent,
+                    ph.max_climb,
+                    ph.min_free_share,
                     ph.max_lateral_accel,
                 ]
                 .iter()
@@ -167,6 +181,15 @@ pub struct PhaseLimits {
     pub max_command_step: f64,
     /// Fastest measured descent of a block, m/s (beyond: the vortex-ring range).
     pub max_descent: f64,
+    /// Fastest measured climb of a block, m/s (beyond: an inflow loss
+    /// the linear `k w` does not follow; the real flights' blocks reach
+    /// 1 to 2 m/s in ordinary climbs, erle 181's punch-outs 2 to 6 m/s).
+    #[serde(default = "default_max_climb")]
+    pub max_climb: f64,
+    /// Smallest share of a block's samples the sample gate accepted for
+    /// the block to be free flight (below: a manoeuvre in part).
+    #[serde(default = "default_min_free_share")]
+    pub min_free_share: f64,
     /// Largest lateral specific force of a block mean, m/s^2 (beyond:
     /// fast flight or a strong wind, an inflow not modelled).
     pub max_lateral_accel: f64,
@@ -184,10 +207,30 @@ impl Default for PhaseLimits {
             settle_band: 0.06,
             max_command_step: 0.3,
             max_descent: 2.0,
+            max_climb: default_max_climb(),
+            min_free_share: default_min_free_share(),
             max_lateral_accel: 2.5,
             recover_blocks: 3,
         }
     }
+}
+
+/// The default of [`ThrustConfig::min_change_without_voltage`] (also for
+/// settings written before it existed).
+fn default_min_change_without_voltage() -> f64 {
+    0.2
+}
+
+/// The default of [`PhaseLimits::min_free_share`] (also for settings
+/// written before it existed).
+fn default_min_free_share() -> f64 {
+    0.8
+}
+
+/// The default of [`PhaseLimits::max_climb`] (also for settings written
+/// before it existed).
+fn default_max_climb() -> f64 {
+    2.0
 }
 
 #[cfg(test)]

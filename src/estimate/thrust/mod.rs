@@ -47,8 +47,9 @@
 //!   large lateral specific force: the airspeed's inflow) are left out by
 //!   [`phase`]; what is left is part of `e`, which the change test's
 //!   measured contrasts carry ([`contrast`]), and the test decides only
-//!   steps above `min_change` (10 %: a manoeuvre's excursion on the real
-//!   flights, docs/thrust.md).
+//!   steps above `min_change` (8 %: a manoeuvre's excursion on the real
+//!   flights, docs/thrust.md; 20 % on a flight without a logged voltage,
+//!   whose pack's sag under load is not modelled).
 //! - **Vibration aliasing**: block means; the residual scale is measured,
 //!   not assumed.
 //! - **Motor lag** (20 to 50 ms): thrust follows the command late; at
@@ -69,7 +70,8 @@
 //! (which blocks are free flight: not the spool-up, the touchdown, a
 //! punch-out) ->
 //! [`curve_fit`] (`beta`, `p`, `k` and the levels) -> [`track`] (the relative
-//! mass per block with its sd) -> [`shift`] (the change test on `y`, its
+//! mass per block with its sd; [`drift`] the level's slow part that sd
+//! carries, learned from the flight) -> [`shift`] (the change test on `y`, its
 //! scale from [`contrast`]) and
 //! [`imbalance`] (the motors' shares and their change test); [`tracker`]
 //! runs them on flight samples; [`calibration`] makes the track absolute.
@@ -87,6 +89,7 @@ pub mod calibration;
 pub mod config;
 pub mod contrast;
 pub mod curve_fit;
+pub mod drift;
 pub mod gate;
 pub mod imbalance;
 pub mod noise;
