@@ -22,6 +22,8 @@
 
 use crate::error::{EstimateError, Result};
 use nalgebra::{Matrix3, Vector3};
+use std::cell::RefCell;
+use std::sync::OnceLock;
 
 /// Standard gravity used by the model, m/s^2 (the paper's value).
 pub const G: f64 = 9.81;
@@ -114,19 +116,20 @@ impl LateralModel {
                 what: "parameter estimate",
             });
         }
-        let cost = |a: f64| {
-            let d = psi_hat - self.psi(a);
+        let cost_at = |psi: &Vector3<f64>| {
+            let d = psi_hat - psi;
             (d.transpose() * info * d)[0]
         };
+        let cost = |a: f64| cost_at(&self.psi(a));
         let mut best = (f64::INFINITY, 1.0);
-        for i in 0..=240 {
-            // from RATIO_FLOOR = 1e-3 up to 1e3
-            let a = 10f64.powf(-3.0 + 6.0 * i as f64 / 240.0);
-            let c = cost(a);
-            if c < best.0 {
-                best = (c, a);
+        self.with_psi_grid(|grid| {
+            for (a, psi) in ratio_grid().iter().zip(grid) {
+                let c = cost_at(psi);
+                if c < best.0 {
+                    best = (c, *a);
+                }
             }
-        }
+        });
         let mut a = best.1;
         for _ in 0..50 {
             let j = self.dpsi(a);
@@ -151,6 +154,43 @@ impl LateralModel {
             a,
             var_a: 1.0 / jtj,
             misfit: cost(a),
+        })
+    }
+}
+
+/// Points of the coarse search of [`LateralModel::fit_ratio_info`].
+const GRID: usize = 241;
+
+/// The coarse search's ratios, log-spaced from [`RATIO_FLOOR`] = 1e-3 up
+/// to 1e3 1/s: `10^(-3 + 6 i / 240)`, the same `powf` values in every fit,
+/// so computed once (they were 3 % of a replay with estimation).
+fn ratio_grid() -> &'static [f64; GRID] {
+    static RATIOS: OnceLock<[f64; GRID]> = OnceLock::new();
+    RATIOS.get_or_init(|| std::array::from_fn(|i| 10f64.powf(-3.0 + 6.0 * i as f64 / 240.0)))
+}
+
+/// `psi(a)` on [`ratio_grid`] and the `ts` and `g` bits of its model.
+type PsiGrid = ([u64; 2], Box<[Vector3<f64>; GRID]>);
+
+thread_local! {
+    /// The grid of the model last asked: a replay fits hundreds of ratios
+    /// with one model.
+    static PSI_GRID: RefCell<Option<PsiGrid>> = const { RefCell::new(None) };
+}
+
+impl LateralModel {
+    /// Calls `f` with `psi(a)` at every ratio of [`ratio_grid`] (the same
+    /// values [`Self::psi`] gives, kept per model).
+    fn with_psi_grid<R>(&self, f: impl FnOnce(&[Vector3<f64>; GRID]) -> R) -> R {
+        let key = [self.ts.to_bits(), self.g.to_bits()];
+        PSI_GRID.with_borrow_mut(|cache| {
+            if cache.as_ref().is_none_or(|(k, _)| *k != key) {
+                let grid = ratio_grid();
+                let psi = Box::new(std::array::from_fn(|i| self.psi(grid[i])));
+                *cache = Some((key, psi));
+            }
+            let (_, psi) = cache.as_ref().expect("just filled");
+            f(psi)
         })
     }
 }

@@ -71,6 +71,8 @@ pub struct AxisTrack {
     gram: ReferenceGram,
     model: Option<InstrumentModel>,
     pass: Option<Pass>,
+    /// Flight block index the pass started at (with the current prefilter).
+    pass_start: Option<u64>,
     a_r: Vec<f64>,
     ic_energy: f64,
     /// Closed blocks; the segment is the last `max_blocks` of them.
@@ -96,6 +98,7 @@ impl AxisTrack {
         let model_eq = LateralModel::new(cfg.ts);
         let a_r = clipped_denominator(&model_eq, a, (-cfg.ts / cfg.clip_tau_s).exp());
         let pass = model.clone().map(|m| Pass::new(m, &a_r)).transpose()?;
+        let pass_start = pass.as_ref().map(|_| 0);
         Ok(Self {
             phi: vec![0.0; bank.len()],
             gram: ReferenceGram::new(bank.len()),
@@ -107,6 +110,7 @@ impl AxisTrack {
             boundaries: VecDeque::new(),
             model,
             pass,
+            pass_start,
             a_r,
             blocks: Vec::new(),
             sum: BlockSums::default(),
@@ -238,6 +242,9 @@ impl AxisTrack {
         self.ic_energy = initial_condition_energy(&self.a_r);
         self.segment_block = block;
         self.gram = ReferenceGram::new(self.bank.len());
+        // the pass under way has the old prefilter: none of its sums are a
+        // new pass's, whether or not this restart succeeds
+        self.pass_start = None;
         self.restart_pass(block, true)
     }
 
@@ -257,6 +264,10 @@ impl AxisTrack {
         let mut pass = Pass::new(model, &self.a_r)?;
         let from = (block * bl - self.raw_start) as usize;
         let collect_until = self.cfg.refit_blocks.last().copied().unwrap_or(0) as u64;
+        let old = self.model_free_sums(block, collect);
+        if let Some((blocks, _)) = &old {
+            self.blocks.reserve(blocks.len() + 1);
+        }
         self.blocks.clear();
         self.first_block = block;
         let mut open = BlockSums::default();
@@ -267,15 +278,48 @@ impl AxisTrack {
             if collect && idx % DECIMATE == 0 && idx / bl - block < collect_until {
                 self.gram.add(&phi, s[0], s[1]);
             }
-            pass.push(s[0], s[1], &phi, &mut open);
+            if old.is_some() {
+                pass.push_model_part(s[0], s[1], &phi, &mut open);
+            } else {
+                pass.push(s[0], s[1], &phi, &mut open);
+            }
             if (idx + 1) % bl == 0 {
                 self.blocks.push(std::mem::take(&mut open));
             }
         }
+        if let Some((blocks, old_open)) = old {
+            for (b, o) in self.blocks.iter_mut().zip(&blocks) {
+                b.copy_model_free(o);
+            }
+            open.copy_model_free(&old_open);
+        }
         self.open = open;
         self.pass = Some(pass);
+        self.pass_start = Some(block);
         self.resum();
         Ok(())
+    }
+
+    /// For a refit's pass from flight block `block`: the blocks and the
+    /// open block of the pass under way, when that pass started at `block`
+    /// with the same prefilter (no restart since, `collect` false) and
+    /// holds every block the new pass closes. Their entries that do not
+    /// depend on the instrument model are then the new pass's bit for bit
+    /// (the same columns from the same samples and filter start), so the
+    /// new pass sums only the model's entries
+    /// ([`Pass::push_model_part`]); refits were a quarter of a replay.
+    fn model_free_sums(
+        &mut self,
+        block: u64,
+        collect: bool,
+    ) -> Option<(Vec<BlockSums>, BlockSums)> {
+        let closed = (self.sample / self.cfg.block_len as u64).checked_sub(block)?;
+        let same_pass = !collect
+            && self.pass.is_some()
+            && self.pass_start == Some(block)
+            && self.first_block == block
+            && self.blocks.len() as u64 == closed;
+        same_pass.then(|| (std::mem::take(&mut self.blocks), self.open))
     }
 
     fn resum(&mut self) {
@@ -304,5 +348,48 @@ impl AxisTrack {
         let mut o = self.run_options(kappa);
         o.bias_term = false;
         ratio_over(self.blocks(), &self.model_eq, &o)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::iv::default_basis;
+    use crate::sim::{Scenario, simulate};
+
+    /// GIVEN a track past its refits (which summed only the instrument
+    /// model's entries and took the rest from the pass under way) WHEN its
+    /// segment is recomputed by a whole pass with the same model THEN the
+    /// blocks, the open block and the running sum are the same bit for bit.
+    #[test]
+    fn refits_that_reuse_the_model_free_sums_equal_whole_passes() {
+        let s = Scenario::paper(0.455, 7);
+        let f = simulate(&s);
+        let cfg = TrackConfig {
+            ts: s.ts,
+            block_len: 100,
+            raw_keep: 62 * 200,
+            max_blocks: 1200,
+            refit_blocks: vec![20, 40, 80],
+            basis_time_constants_s: default_basis(),
+            clip_tau_s: 0.5,
+            bias_term: true,
+            hac_lags: 20,
+        };
+        let mut track = AxisTrack::new(cfg, None, None).unwrap();
+        // 45.37 s: past the last refit, a block open
+        for t in 0..9074 {
+            track.push(f.roll.gyro[t], f.roll.accel[t], f.roll.reference[t]);
+        }
+        assert!(track.model().is_some());
+        assert_eq!(track.pass_start, Some(0));
+        assert!(track.open.rows > 0);
+        let mut whole = track.clone();
+        whole.pass_start = None;
+        whole.restart_pass(0, false).unwrap();
+        assert_eq!(whole.blocks.len(), 90);
+        assert_eq!(whole.blocks, track.blocks);
+        assert_eq!(whole.open, track.open);
+        assert_eq!(whole.sum, track.sum);
     }
 }

@@ -30,8 +30,8 @@
 //! the prefilter (fixed per segment; with the clip at a 0.5 s time
 //! constant it depends on `a` only for `a > 2 /s`).
 
+pub use super::basis_bank::BasisBank;
 use crate::error::{EstimateError, Result};
-use crate::signal::obf::poles_from_time_constants;
 use nalgebra::{DMatrix, DVector};
 
 /// Number of filtered columns.
@@ -52,6 +52,13 @@ pub const IC_IDX: [usize; 2] = [6, 7];
 const DROP: usize = 4;
 /// First sample index the columns start at (three lags).
 const T0: usize = 3;
+
+/// Columns made with the instrument model (`y0`, `u0` and their lags: Z
+/// columns 0 to 4); the others are the same in every pass that starts at
+/// the same sample with the same prefilter.
+pub const MODEL_COLS: usize = 5;
+/// Packed entries with a row among [`MODEL_COLS`]: they come first.
+pub const MODEL_ENTRIES: usize = packed(MODEL_COLS, MODEL_COLS);
 
 /// Packed index of `(i, j)`, `i <= j`.
 pub const fn packed(i: usize, j: usize) -> usize {
@@ -93,8 +100,28 @@ impl BlockSums {
     /// Adds one row of columns.
     #[inline]
     pub fn add_row(&mut self, c: &[f64; COLS]) {
+        self.add_row_rows(c, COLS);
+    }
+
+    /// Adds one row of columns to the entries of the instrument model's
+    /// columns only (the first [`MODEL_ENTRIES`]; [`Pass::push_model_part`]).
+    #[inline]
+    pub fn add_row_model_part(&mut self, c: &[f64; COLS]) {
+        self.add_row_rows(c, MODEL_COLS);
+    }
+
+    /// Copies the entries that do not depend on the instrument model (all
+    /// but the first [`MODEL_ENTRIES`]) from `other`.
+    pub fn copy_model_free(&mut self, other: &BlockSums) {
+        self.gram[MODEL_ENTRIES..].copy_from_slice(&other.gram[MODEL_ENTRIES..]);
+    }
+
+    /// Adds `c_i c_j` for the packed rows `i < rows` (the entries in the
+    /// same order as the whole triangle; each entry its own sum).
+    #[inline(always)]
+    fn add_row_rows(&mut self, c: &[f64; COLS], rows: usize) {
         let mut k = 0;
-        for i in 0..COLS {
+        for i in 0..rows {
             let ci = c[i];
             for cj in &c[i..] {
                 self.gram[k] += ci * cj;
@@ -152,58 +179,6 @@ fn tri_row<const N: usize, const K: usize>(g: &mut [f64], c: &[f64; K]) {
     }
 }
 
-/// The orthonormal basis filters of [`crate::signal::obf`], one sample at
-/// a time (the same arithmetic as [`crate::signal::obf::basis_signals`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct BasisBank {
-    poles: Vec<f64>,
-    /// Per pole: `1 - p^2` and its square root (the section gain).
-    gains: Vec<(f64, f64)>,
-    /// Per pole: the previous section output and the previous chain input.
-    state: Vec<(f64, f64)>,
-}
-
-impl BasisBank {
-    /// The bank for the time constants `taus_s` at sample time `ts`.
-    pub fn new(taus_s: &[f64], ts: f64) -> Result<Self> {
-        let poles = poles_from_time_constants(taus_s, ts)?;
-        let state = vec![(0.0, 0.0); poles.len()];
-        let gains = poles
-            .iter()
-            .map(|p| (1.0 - p * p, (1.0 - p * p).sqrt()))
-            .collect();
-        Ok(Self {
-            poles,
-            gains,
-            state,
-        })
-    }
-
-    /// Number of basis signals.
-    pub fn len(&self) -> usize {
-        self.poles.len()
-    }
-
-    /// True without poles.
-    pub fn is_empty(&self) -> bool {
-        self.poles.is_empty()
-    }
-
-    /// Feeds one reference sample; writes the basis signals into `out`.
-    #[inline]
-    pub fn step(&mut self, x: f64, out: &mut [f64]) {
-        let mut chain = x;
-        let sections = self.poles.iter().zip(&self.gains).zip(&mut self.state);
-        for (((p, (one_minus, gain)), st), o) in sections.zip(out.iter_mut()) {
-            let cur = p * st.0 + st.1;
-            st.0 = cur;
-            st.1 = chain;
-            *o = gain * cur;
-            chain = one_minus * cur - p * chain;
-        }
-    }
-}
-
 /// Coefficients of the reference models `delta -> gyro` and `delta ->
 /// accel` on the basis signals plus a constant (the last coefficient).
 #[derive(Debug, Clone, PartialEq)]
@@ -214,17 +189,39 @@ pub struct InstrumentModel {
     pub accel: Vec<f64>,
 }
 
-impl InstrumentModel {
+/// [`InstrumentModel`] laid out for the per-sample products: the gyro and
+/// accelerometer coefficients of each basis signal side by side, so that
+/// both models' sums advance in one vector operation a signal (each sum
+/// still adds its products in the order of the basis, as before).
+#[derive(Debug, Clone, PartialEq)]
+struct PairedModel {
+    /// `[gyro, accel]` coefficient of each basis signal.
+    coefs: Vec<[f64; 2]>,
+    /// `[gyro, accel]` constants.
+    constant: [f64; 2],
+}
+
+impl PairedModel {
+    fn new(m: &InstrumentModel) -> Self {
+        let k = m.gyro.len().min(m.accel.len()).saturating_sub(1);
+        Self {
+            coefs: (0..k).map(|i| [m.gyro[i], m.accel[i]]).collect(),
+            constant: [
+                m.gyro.get(k).copied().unwrap_or(0.0),
+                m.accel.get(k).copied().unwrap_or(0.0),
+            ],
+        }
+    }
+
+    /// `(p0, y0)`: the constant plus the products with `phi`, in order.
     #[inline]
     fn outputs(&self, phi: &[f64]) -> (f64, f64) {
-        let k = phi.len();
-        let mut p = self.gyro[k];
-        let mut y = self.accel[k];
-        for ((g, a), f) in self.gyro.iter().zip(&self.accel).zip(phi) {
-            p += g * f;
-            y += a * f;
+        let mut s = self.constant;
+        for (c, f) in self.coefs.iter().zip(phi) {
+            s[0] += c[0] * f;
+            s[1] += c[1] * f;
         }
-        (p, y)
+        (s[0], s[1])
     }
 }
 
@@ -371,7 +368,7 @@ struct Pole2 {
 /// window starting there, and adds each row to the block the caller gives.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pass {
-    model: InstrumentModel,
+    model: PairedModel,
     /// `A_r = 1 + a1 q^-1 + a2 q^-2`.
     a1: f64,
     a2: f64,
@@ -397,7 +394,7 @@ impl Pass {
             )));
         }
         Ok(Self {
-            model,
+            model: PairedModel::new(&model),
             a1: a_r[1],
             a2: a_r[2],
             k: 0,
@@ -416,6 +413,26 @@ impl Pass {
     /// into `block`.
     #[inline]
     pub fn push(&mut self, gyro: f64, accel: f64, phi: &[f64], block: &mut BlockSums) {
+        self.push_rows::<true>(gyro, accel, phi, block);
+    }
+
+    /// [`Self::push`] adding only the entries of the instrument model's
+    /// columns to `block` ([`BlockSums::add_row_model_part`]): a refit's
+    /// pass over samples whose other entries an earlier pass with the same
+    /// start and prefilter summed already ([`BlockSums::copy_model_free`]).
+    #[inline]
+    pub fn push_model_part(&mut self, gyro: f64, accel: f64, phi: &[f64], block: &mut BlockSums) {
+        self.push_rows::<false>(gyro, accel, phi, block);
+    }
+
+    #[inline(always)]
+    fn push_rows<const ALL: bool>(
+        &mut self,
+        gyro: f64,
+        accel: f64,
+        phi: &[f64],
+        block: &mut BlockSums,
+    ) {
         let (p0, y0) = self.model.outputs(phi);
         let k = self.k;
         let u = if k >= 2 {
@@ -453,7 +470,11 @@ impl Pass {
                 *out = v;
             }
             if r >= DROP {
-                block.add_row(&row);
+                if ALL {
+                    block.add_row(&row);
+                } else {
+                    block.add_row_model_part(&row);
+                }
             }
         }
         self.y = [accel, self.y[0], self.y[1]];
@@ -491,7 +512,6 @@ pub fn initial_condition_energy(a_r: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::signal::obf::basis_signals;
 
     /// GIVEN the default basis and another WHEN samples are added THEN
     /// the fixed-length path sums what the general one does, bit for bit.
@@ -520,6 +540,26 @@ mod tests {
         assert_eq!(DEFAULT_K, crate::estimate::iv::default_basis().len() + 1);
     }
 
+    /// GIVEN rows added whole to one block and split (the model's part
+    /// added, the rest copied from the whole) to another THEN the two are
+    /// the same bit for bit, and the model's entries are the first ones.
+    #[test]
+    fn model_part_and_copied_rest_make_the_whole_block() {
+        let (mut whole, mut part) = (BlockSums::default(), BlockSums::default());
+        for t in 0..40 {
+            let row: [f64; COLS] =
+                std::array::from_fn(|i| ((t * 7 + i * 5) % 13) as f64 / 3.0 - 1.9);
+            whole.add_row(&row);
+            part.add_row_model_part(&row);
+        }
+        assert_ne!(part, whole);
+        part.copy_model_free(&whole);
+        assert_eq!(part, whole);
+        assert_eq!(MODEL_ENTRIES, packed(MODEL_COLS - 1, COLS - 1) + 1);
+        assert!(Z_IDX[..MODEL_COLS].iter().all(|&i| i < MODEL_COLS));
+        assert_eq!(CONST_IDX, MODEL_COLS);
+    }
+
     #[test]
     fn packed_index_is_dense_and_symmetric() {
         let mut seen = [false; PACKED];
@@ -535,21 +575,5 @@ mod tests {
         b.add_row(&row);
         assert_eq!(b.get(3, 7), 4.0 * 8.0);
         assert_eq!(b.get(7, 3), 4.0 * 8.0);
-    }
-
-    #[test]
-    fn basis_bank_matches_the_batch_basis() {
-        let x: Vec<f64> = (0..500).map(|k| (k as f64 * 0.05).sin()).collect();
-        let taus = [2.0, 0.5, 0.1];
-        let poles = poles_from_time_constants(&taus, 0.005).unwrap();
-        let batch = basis_signals(&x, &poles);
-        let mut bank = BasisBank::new(&taus, 0.005).unwrap();
-        let mut out = [0.0; 3];
-        for (t, v) in x.iter().enumerate() {
-            bank.step(*v, &mut out);
-            for i in 0..3 {
-                assert!((out[i] - batch[i][t]).abs() < 1e-12);
-            }
-        }
     }
 }

@@ -6,6 +6,7 @@
 //! in, a [`RatioEstimate`] or a typed [`EstimateError`](crate::error::EstimateError) out.
 
 pub mod axis_track;
+pub mod basis_bank;
 pub mod block_dots;
 pub mod blocks;
 pub mod change;
