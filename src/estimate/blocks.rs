@@ -117,17 +117,26 @@ impl BlockSums {
     }
 
     /// Adds `c_i c_j` for the packed rows `i < rows` (the entries in the
-    /// same order as the whole triangle; each entry its own sum).
+    /// same order as the whole triangle; each entry its own sum), each row
+    /// of the triangle with its length known at compile time
+    /// ([`tri_row`]: vector code without bounds checks; the loop over rows
+    /// of varying length was a twentieth of a replay).
     #[inline(always)]
     fn add_row_rows(&mut self, c: &[f64; COLS], rows: usize) {
-        let mut k = 0;
-        for i in 0..rows {
-            let ci = c[i];
-            for cj in &c[i..] {
-                self.gram[k] += ci * cj;
-                k += 1;
-            }
+        let g = &mut self.gram;
+        let mut at = 0;
+        macro_rules! rows {
+            ($($n:literal)*) => {$(
+                if COLS - $n < rows {
+                    tri_row::<$n, COLS>(&mut g[at..at + $n], c);
+                    at += $n;
+                }
+            )*};
         }
+        // the row lengths above are those of twelve columns
+        const _: () = assert!(COLS == 12);
+        rows!(12 11 10 9 8 7 6 5 4 3 2 1);
+        debug_assert!(at <= PACKED);
         self.rows += 1;
     }
 
@@ -213,11 +222,24 @@ impl PairedModel {
         }
     }
 
-    /// `(p0, y0)`: the constant plus the products with `phi`, in order.
+    /// `(p0, y0)`: the constant plus the products with `phi`, in order
+    /// (the default basis with its length known at compile time: the loop
+    /// unrolled, without a zip's tests).
     #[inline]
     fn outputs(&self, phi: &[f64]) -> (f64, f64) {
-        let mut s = self.constant;
-        for (c, f) in self.coefs.iter().zip(phi) {
+        match (
+            <&[[f64; 2]; DEFAULT_K - 1]>::try_from(self.coefs.as_slice()),
+            phi.get(..DEFAULT_K - 1)
+                .map(<&[f64; DEFAULT_K - 1]>::try_from),
+        ) {
+            (Ok(c), Some(Ok(f))) => Self::sum(self.constant, c, f),
+            _ => Self::sum(self.constant, &self.coefs, phi),
+        }
+    }
+
+    #[inline(always)]
+    fn sum(mut s: [f64; 2], coefs: &[[f64; 2]], phi: &[f64]) -> (f64, f64) {
+        for (c, f) in coefs.iter().zip(phi) {
             s[0] += c[0] * f;
             s[1] += c[1] * f;
         }
@@ -356,11 +378,31 @@ impl ReferenceGram {
     }
 }
 
-/// One second-order all-pole filter state `y = x - a1 y1 - a2 y2`.
+/// The twelve columns' second-order all-pole filters `y = x - a1 y1 - a2
+/// y2`, one array per lag (structure of arrays): a step is the same
+/// operations per column as a loop over the filters, in vector code (the
+/// filters one by one, each with its two states side by side, were a
+/// tenth of a replay).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-struct Pole2 {
-    y1: f64,
-    y2: f64,
+struct ColumnFilters {
+    /// `y(t-1)` of each column.
+    y1: [f64; COLS],
+    /// `y(t-2)` of each column.
+    y2: [f64; COLS],
+}
+
+impl ColumnFilters {
+    /// Filters one row of raw columns into `out` and advances the states.
+    #[inline(always)]
+    fn step(&mut self, a1: f64, a2: f64, raw: &[f64; COLS]) -> [f64; COLS] {
+        let mut out = [0.0; COLS];
+        for i in 0..COLS {
+            out[i] = raw[i] - a1 * self.y1[i] - a2 * self.y2[i];
+        }
+        self.y2 = self.y1;
+        self.y1 = out;
+        out
+    }
 }
 
 /// The sample-by-sample column builder of one pass: from its first sample
@@ -381,7 +423,7 @@ pub struct Pass {
     y0: [f64; 3],
     p0: [f64; 2],
     u01: f64,
-    filters: [Pole2; COLS],
+    filters: ColumnFilters,
 }
 
 impl Pass {
@@ -404,7 +446,7 @@ impl Pass {
             y0: [0.0; 3],
             p0: [0.0; 2],
             u01: 0.0,
-            filters: [Pole2::default(); COLS],
+            filters: ColumnFilters::default(),
         })
     }
 
@@ -462,13 +504,7 @@ impl Pass {
                 u,
                 accel,
             ];
-            let mut row = [0.0; COLS];
-            for ((f, x), out) in self.filters.iter_mut().zip(raw).zip(row.iter_mut()) {
-                let v = x - self.a1 * f.y1 - self.a2 * f.y2;
-                f.y2 = f.y1;
-                f.y1 = v;
-                *out = v;
-            }
+            let row = self.filters.step(self.a1, self.a2, &raw);
             if r >= DROP {
                 if ALL {
                     block.add_row(&row);

@@ -140,11 +140,16 @@ impl Ekf {
         // were a tenth of a replay.)
         let p = &self.p;
         let hp = |j: usize| a * p[(0, j)] + v * p[(2, j)];
-        let s = (hp(0) * a + hp(2) * v) + self.cfg.r;
+        let hp = [hp(0), hp(1), hp(2)];
+        let s = (hp[0] * a + hp[2] * v) + self.cfg.r;
         let test_ratio = innovation * innovation / s;
         let fused = test_ratio <= self.cfg.gate_sigma * self.cfg.gate_sigma && s > 0.0;
         if fused {
-            let k = Vector3::from_fn(|i, _| (p[(i, 0)] * a + p[(i, 2)] * v) / s);
+            // K = P H' / s: P is symmetric bit for bit here (the
+            // prediction averages it with its transpose; the clamp scales a
+            // row and its column alike), so row i of P H' is the H P
+            // column i computed above, the same products in the same order
+            let k = Vector3::from_fn(|i, _| hp[i] / s);
             self.x += k * innovation;
             self.p = joseph(&self.p, &k, a, v, self.cfg.r);
             self.fused += 1;

@@ -120,14 +120,11 @@ pub fn crc(data: &[u8], extra: u8) -> u16 {
             ^ CRC_TABLES[1][c[6] as usize]
             ^ CRC_TABLES[0][c[7] as usize];
     }
-    // the last bytes and CRC_EXTRA (one to eight) four, two and one at a
-    // step, the same slicing: byte by byte they were a third of the
-    // frame check, each lookup waiting for the previous one
-    let rem = chunks.remainder();
-    let mut tail = [0u8; 8];
-    tail[..rem.len()].copy_from_slice(rem);
-    tail[rem.len()] = extra;
-    let mut t = &tail[..rem.len() + 1];
+    // the last bytes (up to seven) four, two and one at a step, the same
+    // slicing, then CRC_EXTRA: byte by byte they were a third of the frame
+    // check, each lookup waiting for the previous one (read where they
+    // are: a copy beside CRC_EXTRA first was a call to memcpy a frame)
+    let mut t = chunks.remainder();
     if let [c0, c1, c2, c3, rest @ ..] = t {
         crc = CRC_TABLES[3][(c0 ^ crc as u8) as usize]
             ^ CRC_TABLES[2][(c1 ^ (crc >> 8) as u8) as usize]
@@ -140,14 +137,10 @@ pub fn crc(data: &[u8], extra: u8) -> u16 {
             ^ CRC_TABLES[0][(c1 ^ (crc >> 8) as u8) as usize];
         t = rest;
     }
-    if let [c0, rest @ ..] = t {
-        crc = (crc >> 8) ^ CRC_TABLES[0][(crc as u8 ^ c0) as usize];
-        t = rest;
-    }
     if let [c0] = t {
         crc = (crc >> 8) ^ CRC_TABLES[0][(crc as u8 ^ c0) as usize];
     }
-    crc
+    (crc >> 8) ^ CRC_TABLES[0][(crc as u8 ^ extra) as usize]
 }
 
 /// `CRC_TABLES[k][i]`: the CRC register after byte `i` (from a zero
