@@ -4,8 +4,9 @@
 //! Per sample: the basis filters of the reference (continuous over the
 //! flight), the reference-model sums of the segment (until its last
 //! refit), and the current [`Pass`] adding a row to the open block. The
-//! last `raw_keep` samples and their basis signals ([`PhiStore`]) are
-//! kept, so that a segment can be restarted at a past block (a change found by the scan starts the new segment at the change,
+//! last `raw_keep` samples and the basis state at each block boundary
+//! within them are kept, so that a segment can be restarted at a past
+//! block (a change found by the scan starts the new segment at the change,
 //! not at its detection) by running a fresh pass over them.
 //!
 //! The instrument model is refitted on the segment's own data at the ages
@@ -19,7 +20,6 @@ use super::blocks::{
     BasisBank, BlockSums, InstrumentModel, Pass, ReferenceGram, initial_condition_energy,
 };
 use super::iv::clipped_denominator;
-use super::phi_store::PhiStore;
 use super::segment_solve::{RunOptions, RunRatio, ratio_over, ratio_over_total};
 use crate::error::Result;
 use crate::model::LateralModel;
@@ -66,8 +66,8 @@ pub struct AxisTrack {
     raw: VecDeque<[f64; 3]>,
     /// Flight sample index of `raw[0]`.
     raw_start: u64,
-    /// The basis signals of the samples in `raw`, row for row.
-    phis: PhiStore,
+    /// `(flight block index, basis state at its first sample)`.
+    boundaries: VecDeque<(u64, BasisBank)>,
     gram: ReferenceGram,
     model: Option<InstrumentModel>,
     pass: Option<Pass>,
@@ -101,13 +101,13 @@ impl AxisTrack {
         let pass_start = pass.as_ref().map(|_| 0);
         Ok(Self {
             phi: vec![0.0; bank.len()],
-            phis: PhiStore::new(bank.len(), cfg.raw_keep),
             gram: ReferenceGram::new(bank.len()),
             ic_energy: initial_condition_energy(&a_r),
             bank,
             model_eq,
             raw: VecDeque::with_capacity(cfg.raw_keep + 1),
             raw_start: 0,
+            boundaries: VecDeque::new(),
             model,
             pass,
             pass_start,
@@ -151,12 +151,19 @@ impl AxisTrack {
 
     /// One sample; true when it closed a block.
     pub fn push(&mut self, gyro: f64, accel: f64, reference: f64) -> bool {
+        if self.in_block == 0 {
+            let idx = self.sample / self.cfg.block_len as u64;
+            self.boundaries.push_back((idx, self.bank.clone()));
+        }
         self.bank.step(reference, &mut self.phi);
         self.raw.push_back([gyro, accel, reference]);
-        self.phis.push(&self.phi);
         while self.raw.len() > self.cfg.raw_keep {
             self.raw.pop_front();
             self.raw_start += 1;
+        }
+        let oldest_block = self.raw_start.div_ceil(self.cfg.block_len as u64);
+        while self.boundaries.front().is_some_and(|b| b.0 < oldest_block) {
+            self.boundaries.pop_front();
         }
         if self.sample % DECIMATE == 0 && self.collecting() {
             self.gram.add(&self.phi, gyro, accel);
@@ -248,17 +255,14 @@ impl AxisTrack {
             return Ok(());
         };
         let bl = self.cfg.block_len as u64;
-        // the block's first sample must be among the kept ones
-        let first = block
-            .checked_mul(bl)
-            .filter(|&s| s >= self.raw_start && s < self.sample);
-        let Some(first) = first else {
+        let Some((_, bank)) = self.boundaries.iter().find(|b| b.0 == block) else {
             return Err(crate::error::EstimateError::InvalidArgument(format!(
                 "block {block} is no longer kept"
             )));
         };
+        let mut bank = bank.clone();
         let mut pass = Pass::new(model, &self.a_r)?;
-        let from = (first - self.raw_start) as usize;
+        let from = (block * bl - self.raw_start) as usize;
         let collect_until = self.cfg.refit_blocks.last().copied().unwrap_or(0) as u64;
         let old = self.model_free_sums(block, collect);
         if let Some((blocks, _)) = &old {
@@ -267,19 +271,17 @@ impl AxisTrack {
         self.blocks.clear();
         self.first_block = block;
         let mut open = BlockSums::default();
+        let mut phi = vec![0.0; bank.len()];
         for (k, s) in self.raw.iter().enumerate().skip(from) {
-            // the bank's signals for this sample, as it made them then
-            let Some(phi) = self.phis.get(k) else {
-                break;
-            };
+            bank.step(s[2], &mut phi);
             let idx = self.raw_start + k as u64;
             if collect && idx % DECIMATE == 0 && idx / bl - block < collect_until {
-                self.gram.add(phi, s[0], s[1]);
+                self.gram.add(&phi, s[0], s[1]);
             }
             if old.is_some() {
-                pass.push_model_part(s[0], s[1], phi, &mut open);
+                pass.push_model_part(s[0], s[1], &phi, &mut open);
             } else {
-                pass.push(s[0], s[1], phi, &mut open);
+                pass.push(s[0], s[1], &phi, &mut open);
             }
             if (idx + 1) % bl == 0 {
                 self.blocks.push(std::mem::take(&mut open));

@@ -16,7 +16,6 @@ pub mod iv;
 pub mod ls;
 pub mod method_estimates;
 pub mod noise_scale;
-pub mod phi_store;
 pub mod pooled_change;
 pub mod ratio;
 pub mod regression;
