@@ -52,7 +52,7 @@
 //! and the mass map turns the pooled ratio into a mass once
 //! ([`super::mass_map`]), with the law's uncertainty counted once.
 
-use crate::estimate::fuse::Gaussian;
+use crate::estimate::fuse::{Gaussian, fuse};
 use crate::model::is_ratio_estimate;
 
 /// One axis's ratio pooled over a span's segments.
@@ -89,14 +89,16 @@ pub fn pool(ratios: impl IntoIterator<Item = Gaussian>) -> Option<Pooled> {
     if usable.is_empty() {
         return None;
     }
-    // every variance finite and positive: w > 0
-    let w: f64 = usable.iter().map(|r| 1.0 / r.var).sum();
-    let a = usable.iter().map(|r| r.mean / r.var).sum::<f64>() / w;
-    let chi2: f64 = usable.iter().map(|r| (r.mean - a).powi(2) / r.var).sum();
+    // the inverse-variance mean, `V_0 = 1 / sum 1 / v_k`
+    let mean = fuse(&usable)?;
+    let chi2: f64 = usable
+        .iter()
+        .map(|r| (r.mean - mean.mean).powi(2) / r.var)
+        .sum();
     let dof = usable.len() - 1;
     let factor = (chi2 / dof as f64).sqrt().max(1.0);
     Some(Pooled {
-        ratio: Gaussian::new(a, factor * factor / w),
+        ratio: Gaussian::new(mean.mean, factor * factor * mean.var),
         segments: usable.len(),
         chi2,
         dof,

@@ -16,9 +16,8 @@
 //! last refit the model is final for the segment. Until an axis has a
 //! model (the first seconds of the first flight) samples are only kept.
 
-use super::blocks::{
-    BasisBank, BlockSums, InstrumentModel, Pass, ReferenceGram, initial_condition_energy,
-};
+use super::basis_bank::BasisBank;
+use super::blocks::{BlockSums, InstrumentModel, Pass, ReferenceGram, initial_condition_energy};
 use super::iv::clipped_denominator;
 use super::segment_solve::{RunOptions, RunRatio, ratio_over, ratio_over_total};
 use crate::error::Result;

@@ -30,7 +30,6 @@
 //! the prefilter (fixed per segment; with the clip at a 0.5 s time
 //! constant it depends on `a` only for `a > 2 /s`).
 
-pub use super::basis_bank::BasisBank;
 use crate::error::{EstimateError, Result};
 use nalgebra::{DMatrix, DVector};
 

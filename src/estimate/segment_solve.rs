@@ -218,7 +218,27 @@ pub struct RunRatio {
     pub misfit: f64,
 }
 
+/// The stated variance: the largest of the block sandwich, the empirical
+/// one and the model-based one.
+fn stated_var(var_sandwich: f64, var_empirical: f64, var_model: Option<f64>) -> f64 {
+    var_sandwich
+        .max(var_empirical)
+        .max(var_model.unwrap_or(0.0))
+}
+
 impl RunRatio {
+    /// The same solve stated at another noise scale: `kappa` in place of
+    /// the `solved_kappa` it was solved with (the scale of eq. 10's weight
+    /// does not move the ratio, so only the model-based variance, the
+    /// weighted covariance and the stated variance change).
+    pub fn rescaled(mut self, solved_kappa: f64, kappa: f64) -> Self {
+        let model = kappa * self.var_white;
+        self.var_model = Some(model);
+        self.cov_psi *= kappa / solved_kappa;
+        self.var = stated_var(self.var_sandwich, self.var_empirical, Some(model));
+        self
+    }
+
     /// Standard deviation, 1/s.
     pub fn sd(&self) -> f64 {
         self.var.max(0.0).sqrt()
@@ -305,9 +325,7 @@ pub fn ratio_over_total(
         .ok_or(EstimateError::Singular("white covariance"))?;
     let var_white = 1.0 / (j.transpose() * white_info * j)[0];
     let var_model = opts.kappa.map(|k| k * var_white);
-    let var = var_sandwich
-        .max(var_empirical)
-        .max(var_model.unwrap_or(0.0));
+    let var = stated_var(var_sandwich, var_empirical, var_model);
     if !(var.is_finite() && var > 0.0 && ratio.a.is_finite()) {
         return Err(EstimateError::Singular("ratio variance"));
     }
@@ -393,7 +411,8 @@ pub fn ls_ratio_over(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimate::blocks::{BasisBank, Pass, ReferenceGram, initial_condition_energy};
+    use crate::estimate::basis_bank::BasisBank;
+    use crate::estimate::blocks::{Pass, ReferenceGram, initial_condition_energy};
     use crate::estimate::iv::{self, IvOptions, clipped_denominator};
     use crate::model::theta_to_psi;
     use crate::sim::{Scenario, simulate};
@@ -475,6 +494,41 @@ mod tests {
         );
         let infl: f64 = r.influence.iter().sum();
         assert!(infl.abs() < 1e-9 * r.a, "influences sum to {infl}");
+    }
+
+    /// GIVEN a run solved at one noise scale WHEN rescaled to another THEN
+    /// it states what a solve at that scale states: the same ratio (to
+    /// rounding), model-based variance, weighted covariance and stated
+    /// variance.
+    #[test]
+    fn a_rescaled_run_states_what_a_solve_at_that_scale_does() {
+        let s = Scenario::paper(0.455, 5);
+        let (blocks, ro) = flight_blocks(&s, 200);
+        let model = LateralModel::new(s.ts);
+        let at = |k: f64| {
+            let o = RunOptions {
+                kappa: Some(k),
+                ..ro
+            };
+            ratio_over(&blocks, &model, &o).unwrap()
+        };
+        // 8: a model-based variance above the block-based ones
+        for (from, to) in [(1.0, 8.0), (8.0, 0.5)] {
+            let r = at(from).rescaled(from, to);
+            let direct = at(to);
+            assert!(
+                (r.a - direct.a).abs() < 1e-9 * direct.a,
+                "{} vs {}",
+                r.a,
+                direct.a
+            );
+            let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * y.abs();
+            assert!(close(r.var_model.unwrap(), direct.var_model.unwrap()));
+            assert!(close(r.var, direct.var), "{} vs {}", r.var, direct.var);
+            for (x, y) in r.cov_psi.iter().zip(direct.cov_psi.iter()) {
+                assert!(close(*x, *y), "{x} vs {y}");
+            }
+        }
     }
 
     /// GIVEN influences of several lengths WHEN their sums of squares and

@@ -371,16 +371,11 @@ impl SegmentTracker {
             return None;
         }
         let kappa = self.kappa.latest(i);
-        let mut r = track.ratio(lo, hi, kappa).ok()?;
-        if let (Some(k), Some(carried)) = (kappa, self.kappa.latest_at(i, r.a))
-            && carried != k
-        {
-            let model = carried * r.var_white;
-            r.var_model = Some(model);
-            r.cov_psi *= carried / k;
-            r.var = r.var_sandwich.max(r.var_empirical).max(model);
-        }
-        Some(r)
+        let r = track.ratio(lo, hi, kappa).ok()?;
+        Some(match (kappa, self.kappa.latest_at(i, r.a)) {
+            (Some(k), Some(carried)) if carried != k => r.rescaled(k, carried),
+            _ => r,
+        })
     }
 
     /// The most likely change in the current segment, given its ratios;

@@ -159,8 +159,9 @@ pub struct ThrustTracker {
     reference: Option<Moments>,
     before_change: Option<Moments>,
     last_ln_v: f64,
-    /// A battery voltage was seen this flight (else the change test
-    /// decides only steps beyond `min_change_without_voltage`).
+    /// A battery voltage has been seen since the tracker started (until
+    /// then the change test decides only steps beyond
+    /// `min_change_without_voltage`).
     has_voltage: bool,
     last_learned: Option<Entry>,
     climb: f64,
